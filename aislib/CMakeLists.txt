@@ -1,0 +1,14 @@
+# One folder per area; each area's sources live in src/<area>/ and its headers in include/aislib/<area>/.
+file(GLOB_RECURSE AISLIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(aislib ${AISLIB_SOURCES})
+add_library(aislib::aislib ALIAS aislib)
+target_include_directories(aislib PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(aislib
+  PUBLIC ${TORCH_LIBRARIES} Threads::Threads
+  PRIVATE aislib_warnings yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
+target_compile_definitions(aislib PRIVATE AISLIB_VERSION="${PROJECT_VERSION}")
+set_target_properties(aislib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(AISLIB_SANITIZE)
+  target_link_libraries(aislib PUBLIC aislib_warnings)
+endif()

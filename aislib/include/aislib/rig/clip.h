@@ -1,0 +1,95 @@
+#pragma once
+// A clip in the rig representation: the dense pose sequence p_0..p_{N-1}, the discrete
+// attributes, and (when the source has them) the production keyposes.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <torch/types.h>
+
+#include "aislib/geometry/rotations.h"
+#include "aislib/io/bvh.h"
+#include "aislib/io/curves.h"
+#include "aislib/rig/schema.h"
+
+namespace aislib::rig {
+
+/// The skeleton of a BVH clip, kept so that poses can be turned back into joint positions (FK)
+/// and written back to BVH.
+struct Skeleton {
+  std::vector<std::string> joint_names;
+  std::vector<int64_t> parents;
+  torch::Tensor offsets;                    ///< [J, 3] float64, file units
+  std::vector<geometry::EulerOrder> orders; ///< per joint, from its channel order
+  io::BvhClip header;                       ///< joints and channels of the source (no motion)
+  int root_joint = 0;                       ///< joint that carries the root translation
+};
+
+struct Clip {
+  std::string name;
+  std::string source;  ///< file path
+  double fps = 30;
+  RigSchema schema;
+  /// [N, D] float32, unnormalised: translations/scales in file units, rotations in 6D.
+  torch::Tensor pose;
+  /// [N, M] int64 discrete attribute values (M = schema.discrete_dim(), may be 0).
+  torch::Tensor discrete;
+  /// The production keypose schedule (animator's keys), sorted; empty when the source has none.
+  std::vector<int64_t> production_keys;
+  std::optional<Skeleton> skeleton;
+
+  int64_t num_frames() const { return pose.defined() ? pose.size(0) : 0; }
+};
+
+/// A BVH clip as a rig: one rotation controller per joint with rotation channels (named after the
+/// joint, attribute "rotate"), plus a translation attribute "translate" on every joint that has
+/// position channels. Throws DataError on NaN/Inf values or a zero-length clip.
+Clip clip_from_bvh(const io::BvhClip& bvh, const std::string& source = "");
+
+/// Back to BVH channels (degrees) in the skeleton's channel orders. Inverse of clip_from_bvh up to
+/// Euler-angle equivalence; consecutive frames are kept continuous (no ±360° flips).
+io::BvhClip clip_to_bvh(const Clip& clip);
+
+/// A curve file as a rig: one controller per bone, with translation (location), rotation
+/// (rotation_quaternion or rotation_euler, stored 6D) and scale attributes as the curves present.
+/// Sampled at every integer frame of the frame range. production_keys = the file's key frames.
+Clip clip_from_curves(const io::CurveClip& curves);
+
+/// Global joint positions [N, J, 3] of a skeleton clip (FK), float64.
+torch::Tensor joint_positions(const Clip& clip);
+
+/// Translation/scale normalisation by three times the training-set standard deviation (paper):
+/// p'_d = (p_d - mean_d) / (3 std_d) on translation and scale slots; rotation slots untouched.
+/// Mean subtraction is our choice (scales sit near 1, so dividing alone would not centre them);
+/// std is floored at `min_std` so that constant dimensions stay finite.
+class Normalizer {
+ public:
+  Normalizer() = default;
+  /// Fits on training clips, each made root-relative first (see make_root_relative).
+  static Normalizer fit(const std::vector<torch::Tensor>& training_poses, const RigSchema& schema,
+                        double min_std = 1e-4);
+  torch::Tensor normalise(const torch::Tensor& pose) const;    ///< [..., D]
+  torch::Tensor denormalise(const torch::Tensor& pose) const;  ///< [..., D]
+  const torch::Tensor& mean() const { return mean_; }    ///< [D] float32, 0 on rotation slots
+  const torch::Tensor& scale() const { return scale_; }  ///< [D] float32 = 3 std, 1 on rotations
+  bool defined() const { return mean_.defined(); }
+
+  nlohmann::json to_json() const;
+  static Normalizer from_json(const nlohmann::json& j);
+  void save(const std::string& path) const;
+  static Normalizer load(const std::string& path);
+
+ private:
+  torch::Tensor mean_;
+  torch::Tensor scale_;
+};
+
+/// Root translation relative to the first frame of the sequence: subtracts frame 0's value of the
+/// root controller's translation slots from every frame. pose [N, D] or [B, N, D] (time = dim -2).
+torch::Tensor make_root_relative(const torch::Tensor& pose, const RigSchema& schema);
+
+/// Discrete attributes held constant from the last input keypose: out[t] = discrete[l(t)].
+torch::Tensor hold_discrete(const torch::Tensor& discrete, const std::vector<int64_t>& keys);
+
+}  // namespace aislib::rig

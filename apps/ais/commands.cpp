@@ -1,0 +1,5 @@
+#include "commands.h"
+
+namespace ais {
+void register_commands(CLI::App& app) { register_inspect(app); }
+}  // namespace ais

@@ -1,0 +1,8 @@
+#pragma once
+#include <CLI/CLI.hpp>
+
+namespace ais {
+/// Adds every subcommand to the app; each subcommand lives in its own cmd_<name>.cpp.
+void register_commands(CLI::App& app);
+void register_inspect(CLI::App& app);
+}  // namespace ais

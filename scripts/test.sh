@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Runs every test: sets up, builds, then the C++ tests (ctest) and the Python tests (pytest).
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$here/scripts/build.sh" release
+export OPENBLAS_NUM_THREADS=1 AISLIB_LOG="${AISLIB_LOG:-warn}"
+if [ ! -d "$here/../shared/data" ]; then
+  echo "error: ../shared/data is missing beside the checkout ($here/../shared/data); the data tests need it" >&2
+  exit 1
+fi
+(cd "$here/build" && ctest --output-on-failure -j "$(nproc)")
+if compgen -G "$here/tests/python/test_*.py" >/dev/null; then
+  PYTHONPATH="$here/build/python${PYTHONPATH:+:$PYTHONPATH}" /usr/bin/python3 -m pytest -q "$here/tests/python"
+fi

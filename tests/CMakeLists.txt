@@ -1,0 +1,11 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.cpp)
+add_executable(aislib_tests ${TEST_SOURCES})
+target_link_libraries(aislib_tests PRIVATE aislib::aislib aislib_warnings Catch2::Catch2 nlohmann_json::nlohmann_json)
+target_compile_definitions(aislib_tests PRIVATE
+  AISLIB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  AISLIB_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  AISLIB_PYTHON="${Python_EXECUTABLE}")
+catch_discover_tests(aislib_tests
+  PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1;AISLIB_LOG=warn")
