@@ -11,7 +11,8 @@ int main(int argc, char** argv) {
   CLI::App app{"aislib: neural motion in-betweening of keyframe animation (AIS-BiLSTM)"};
   app.require_subcommand(1);
   std::string log_level;
-  app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off (default: $AISLIB_LOG or info)");
+  app.add_option("--log-level", log_level,
+                 "trace|debug|info|warn|error|off (default: $AISLIB_LOG or info)");
   app.parse_complete_callback([&] {
     if (!log_level.empty()) aislib::core::set_log_level(aislib::core::parse_log_level(log_level));
   });

@@ -8,7 +8,8 @@ using namespace aislib::core;
 TEST_CASE("log levels parse and unknown names list the known ones", "[core]") {
   CHECK(parse_log_level("debug") == LogLevel::kDebug);
   CHECK(parse_log_level("off") == LogLevel::kOff);
-  CHECK_THROWS_WITH(parse_log_level("loud"), Catch::Contains("known: trace, debug, info, warn, error, off"));
+  CHECK_THROWS_WITH(parse_log_level("loud"),
+                    Catch::Contains("known: trace, debug, info, warn, error, off"));
   set_log_level(LogLevel::kError);
   CHECK(log_level() == LogLevel::kError);
   set_log_level(LogLevel::kWarn);

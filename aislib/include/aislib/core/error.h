@@ -10,11 +10,11 @@ namespace aislib::core {
 enum class ErrorClass : int {
   kGeneric = 1,
   kUsage = 2,
-  kParse = 3,      ///< malformed input file (BVH, curves, YAML)
-  kConfig = 4,     ///< invalid configuration values
-  kData = 5,       ///< well-formed data that cannot be used (NaN, too short, mismatch)
-  kCheckpoint = 6, ///< unreadable or inconsistent checkpoint
-  kIo = 7,         ///< file system failure
+  kParse = 3,       ///< malformed input file (BVH, curves, YAML)
+  kConfig = 4,      ///< invalid configuration values
+  kData = 5,        ///< well-formed data that cannot be used (NaN, too short, mismatch)
+  kCheckpoint = 6,  ///< unreadable or inconsistent checkpoint
+  kIo = 7,          ///< file system failure
 };
 
 class Error : public std::runtime_error {

@@ -17,20 +17,22 @@ struct LoadOptions {
 
 /// Expands paths (files, folders searched recursively, or globs with * and ?) into clip files
 /// (*.bvh, *.keys.json), sorted by path, and loads them in parallel.
-std::vector<rig::Clip> load_clips(const std::vector<std::string>& paths, const LoadOptions& options = {});
-std::vector<std::string> find_clip_files(const std::vector<std::string>& paths, const LoadOptions& options = {});
+std::vector<rig::Clip> load_clips(const std::vector<std::string>& paths,
+                                  const LoadOptions& options = {});
+std::vector<std::string> find_clip_files(const std::vector<std::string>& paths,
+                                         const LoadOptions& options = {});
 rig::Clip load_clip(const std::string& path);
 
 struct Window {
-  int clip = 0;          ///< index into the clip list
-  int64_t start = 0;     ///< first frame
+  int clip = 0;       ///< index into the clip list
+  int64_t start = 0;  ///< first frame
   int64_t length = 0;
 };
 
 /// Windows of `length` frames every `stride` frames, taken while start + length <= N (clips shorter
 /// than the window give none). LaFAN1's benchmark uses start + length < N: pass strict_end=true.
-std::vector<Window> make_windows(const std::vector<rig::Clip>& clips, int64_t length, int64_t stride,
-                                 bool strict_end = false);
+std::vector<Window> make_windows(const std::vector<rig::Clip>& clips, int64_t length,
+                                 int64_t stride, bool strict_end = false);
 
 struct Split {
   std::vector<int> train;  ///< clip indices

@@ -2,11 +2,11 @@
 // A clip in the rig representation: the dense pose sequence p_0..p_{N-1}, the discrete
 // attributes, and (when the source has them) the production keyposes.
 
+#include <torch/types.h>
+
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <torch/types.h>
 
 #include "aislib/geometry/rotations.h"
 #include "aislib/io/bvh.h"
@@ -20,10 +20,10 @@ namespace aislib::rig {
 struct Skeleton {
   std::vector<std::string> joint_names;
   std::vector<int64_t> parents;
-  torch::Tensor offsets;                    ///< [J, 3] float64, file units
-  std::vector<geometry::EulerOrder> orders; ///< per joint, from its channel order
-  io::BvhClip header;                       ///< joints and channels of the source (no motion)
-  int root_joint = 0;                       ///< joint that carries the root translation
+  torch::Tensor offsets;                     ///< [J, 3] float64, file units
+  std::vector<geometry::EulerOrder> orders;  ///< per joint, from its channel order
+  io::BvhClip header;                        ///< joints and channels of the source (no motion)
+  int root_joint = 0;                        ///< joint that carries the root translation
 };
 
 struct Clip {
@@ -71,7 +71,7 @@ class Normalizer {
                         double min_std = 1e-4);
   torch::Tensor normalise(const torch::Tensor& pose) const;    ///< [..., D]
   torch::Tensor denormalise(const torch::Tensor& pose) const;  ///< [..., D]
-  const torch::Tensor& mean() const { return mean_; }    ///< [D] float32, 0 on rotation slots
+  const torch::Tensor& mean() const { return mean_; }          ///< [D] float32, 0 on rotation slots
   const torch::Tensor& scale() const { return scale_; }  ///< [D] float32 = 3 std, 1 on rotations
   bool defined() const { return mean_.defined(); }
 

@@ -8,15 +8,15 @@ namespace aislib::rig {
 
 /// Everything a model needs about one batch.
 struct MaskedBatch {
-  torch::Tensor s0;         ///< [B, N, D+1]: [p_t, 0] at keyposes, [0_D, 1] elsewhere, zeros on padding
-  torch::Tensor keymask;    ///< [B, N] bool: true at input keyposes (never on padding)
-  torch::Tensor valid;      ///< [B, N] bool: true on real frames, false on padding
-  torch::Tensor lengths;    ///< [B] int64
-  torch::Tensor prev_index; ///< [B, N] int64: l(t) = max{k in I, k <= t}
-  torch::Tensor next_index; ///< [B, N] int64: r(t) = min{k in I, k >= t}
-  torch::Tensor p_prev;     ///< [B, N, D] = p_{l(t)}
-  torch::Tensor p_next;     ///< [B, N, D] = p_{r(t)}
-  torch::Tensor w;          ///< [B, N]: (t - l(t)) / (r(t) - l(t)), 0 at keyposes and on padding
+  torch::Tensor s0;  ///< [B, N, D+1]: [p_t, 0] at keyposes, [0_D, 1] elsewhere, zeros on padding
+  torch::Tensor keymask;     ///< [B, N] bool: true at input keyposes (never on padding)
+  torch::Tensor valid;       ///< [B, N] bool: true on real frames, false on padding
+  torch::Tensor lengths;     ///< [B] int64
+  torch::Tensor prev_index;  ///< [B, N] int64: l(t) = max{k in I, k <= t}
+  torch::Tensor next_index;  ///< [B, N] int64: r(t) = min{k in I, k >= t}
+  torch::Tensor p_prev;      ///< [B, N, D] = p_{l(t)}
+  torch::Tensor p_next;      ///< [B, N, D] = p_{r(t)}
+  torch::Tensor w;           ///< [B, N]: (t - l(t)) / (r(t) - l(t)), 0 at keyposes and on padding
 };
 
 /// poses [B, N, D] (padding rows may hold anything), keymask [B, N] bool, lengths [B] int64.

@@ -6,10 +6,9 @@
 // scale 3, scalar 1. Discrete attributes (FK/IK switches, selectors) are not part of p: they are
 // carried in a separate integer-valued vector and held from the last input keypose.
 
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 namespace aislib::rig {
 
