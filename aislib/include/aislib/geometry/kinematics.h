@@ -1,9 +1,9 @@
 #pragma once
 // Forward kinematics for a parent-index skeleton, batched over leading dims.
 
-#include <torch/types.h>
-
 #include <vector>
+
+#include <torch/types.h>
 
 namespace aislib::geometry {
 
@@ -17,7 +17,6 @@ struct FkResult {
 /// root_positions) ; root_positions [..., 3]. parents[j] < j for every j > 0 and parents[0] == -1.
 /// Throws std::invalid_argument on a malformed parent list.
 FkResult forward_kinematics(const torch::Tensor& local_rotations, const torch::Tensor& offsets,
-                            const torch::Tensor& root_positions,
-                            const std::vector<int64_t>& parents);
+                            const torch::Tensor& root_positions, const std::vector<int64_t>& parents);
 
 }  // namespace aislib::geometry

@@ -12,9 +12,9 @@ enum class BvhChannel { kXposition, kYposition, kZposition, kXrotation, kYrotati
 
 struct BvhJoint {
   std::string name;
-  int parent = -1;  ///< index into BvhClip::joints, -1 for a root
+  int parent = -1;                       ///< index into BvhClip::joints, -1 for a root
   std::array<double, 3> offset{0, 0, 0};
-  std::vector<BvhChannel> channels;  ///< 0, 3 or 6 channels, in file order
+  std::vector<BvhChannel> channels;      ///< 0, 3 or 6 channels, in file order
   bool has_end_site = false;
   std::array<double, 3> end_site{0, 0, 0};
 };
@@ -30,9 +30,9 @@ struct BvhReadOptions {
 };
 
 struct BvhClip {
-  std::string name;                ///< file stem
-  std::vector<BvhJoint> joints;    ///< depth-first file order; parents precede children
-  double frame_time = 1.0 / 30.0;  ///< seconds per frame
+  std::string name;                 ///< file stem
+  std::vector<BvhJoint> joints;     ///< depth-first file order; parents precede children
+  double frame_time = 1.0 / 30.0;   ///< seconds per frame
   int num_frames = 0;
   /// Channel values, row-major [num_frames, num_channels()], in the file's units (degrees).
   std::vector<double> motion;

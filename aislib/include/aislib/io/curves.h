@@ -15,8 +15,8 @@ struct CurveKey {
   double frame = 0;
   double value = 0;
   KeyInterpolation interpolation = KeyInterpolation::kBezier;  ///< of the segment that starts here
-  std::array<double, 2> handle_left{0, 0};                     ///< (frame, value)
-  std::array<double, 2> handle_right{0, 0};                    ///< (frame, value)
+  std::array<double, 2> handle_left{0, 0};   ///< (frame, value)
+  std::array<double, 2> handle_right{0, 0};  ///< (frame, value)
 };
 
 struct FCurve {
