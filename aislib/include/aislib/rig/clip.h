@@ -38,6 +38,9 @@ struct Clip {
   /// The production keypose schedule (animator's keys), sorted; empty when the source has none.
   std::vector<int64_t> production_keys;
   std::optional<Skeleton> skeleton;
+  /// Controller whose translation is the character's absolute position (made relative to the
+  /// first frame of every window); -1 when the rig has none.
+  int root_controller = -1;
 
   int64_t num_frames() const { return pose.defined() ? pose.size(0) : 0; }
 };
@@ -54,7 +57,13 @@ io::BvhClip clip_to_bvh(const Clip& clip);
 /// A curve file as a rig: one controller per bone, with translation (location), rotation
 /// (rotation_quaternion or rotation_euler, stored 6D) and scale attributes as the curves present.
 /// Sampled at every integer frame of the frame range. production_keys = the file's key frames.
-Clip clip_from_curves(const io::CurveClip& curves);
+/// With `target`, the clip is laid out on that schema instead (curves it lacks take rest values:
+/// location 0, identity rotation, scale 1, scalar 0); curves whose controller is not in `target`
+/// are an error naming them. Bones map to controllers named after the bone.
+Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target = nullptr);
+
+/// The schema that covers every clip's controllers and attributes (controllers sorted by name).
+RigSchema union_schema(const std::vector<RigSchema>& schemas);
 
 /// Global joint positions [N, J, 3] of a skeleton clip (FK), float64.
 torch::Tensor joint_positions(const Clip& clip);
@@ -87,7 +96,9 @@ class Normalizer {
 
 /// Root translation relative to the first frame of the sequence: subtracts frame 0's value of the
 /// root controller's translation slots from every frame. pose [N, D] or [B, N, D] (time = dim -2).
-torch::Tensor make_root_relative(const torch::Tensor& pose, const RigSchema& schema);
+/// A root_controller of -1 (no root) returns the pose unchanged.
+torch::Tensor make_root_relative(const torch::Tensor& pose, const RigSchema& schema,
+                                 int root_controller);
 
 /// Discrete attributes held constant from the last input keypose: out[t] = discrete[l(t)].
 torch::Tensor hold_discrete(const torch::Tensor& discrete, const std::vector<int64_t>& keys);

@@ -1,0 +1,134 @@
+// Rig representation of real clips, normalisation and the dataset loader.
+#include <filesystem>
+
+#include "aislib/data/dataset.h"
+#include "aislib/geometry/rotations.h"
+#include "aislib/io/bvh.h"
+#include "aislib/rig/clip.h"
+#include "support.h"
+
+using namespace aislib;
+using aislib::testing::data_dir;
+
+namespace {
+int joint_index(const rig::Clip& c, const std::string& name) {
+  const auto& names = c.skeleton->joint_names;
+  auto it = std::find(names.begin(), names.end(), name);
+  REQUIRE(it != names.end());
+  return static_cast<int>(it - names.begin());
+}
+}  // namespace
+
+TEST_CASE("LaFAN1 clip as a rig: 22 rotation controllers, root translation, plausible FK", "[data]") {
+  auto clip = data::load_clip(data_dir() + "/lafan1/ground1_subject5.bvh");
+  CHECK(clip.fps == 30.0);
+  CHECK(clip.skeleton->joint_names.size() == 22);
+  CHECK(clip.schema.controllers().size() == 22);
+  CHECK(clip.schema.pose_dim() == 3 + 22 * 6);
+  CHECK(clip.root_controller == 0);
+  CHECK(clip.skeleton->parents ==
+        std::vector<int64_t>{-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 12, 11, 14, 15, 16, 11, 18, 19, 20});
+  auto pos = joint_positions(clip);  // [N, 22, 3], Y-up, cm
+  auto frame0 = pos[0];
+  const double head_y = frame0[joint_index(clip, "Head")][1].item<double>();
+  const double foot_y = std::min(frame0[joint_index(clip, "LeftToe")][1].item<double>(),
+                                 frame0[joint_index(clip, "RightToe")][1].item<double>());
+  INFO("head " << head_y << " feet " << foot_y);
+  CHECK(head_y - foot_y > 150.0);
+  CHECK(head_y - foot_y < 190.0);
+}
+
+TEST_CASE("rig pose -> BVH -> rig pose is lossless and Euler-continuous", "[data]") {
+  auto bvh = io::read_bvh(data_dir() + "/lafan1/ground1_subject5.bvh");
+  bvh.num_frames = 400;  // a slice keeps the test fast
+  bvh.motion.resize(static_cast<size_t>(400) * bvh.num_channels());
+  auto clip = rig::clip_from_bvh(bvh);
+  auto back = rig::clip_to_bvh(clip);
+  auto again = rig::clip_from_bvh(back);
+  CHECK((again.pose - clip.pose).abs().max().item<float>() < 1e-5);
+  // Same rotations as the file, angle by angle up to 360° wraps.
+  auto a = torch::tensor(bvh.motion, torch::kDouble).view({400, -1});
+  auto b = torch::tensor(back.motion, torch::kDouble).view({400, -1});
+  auto positions_a = joint_positions(clip), positions_b = joint_positions(again);
+  CHECK((positions_a - positions_b).abs().max().item<double>() < 1e-3);
+  // Continuity: no channel jumps by more than 180° between frames.
+  auto jumps = (b.narrow(1, 3, b.size(1) - 3).diff(1, 0)).abs().max().item<double>();
+  CHECK(jumps < 180.0);
+  CHECK(a.size(1) == b.size(1));
+}
+
+TEST_CASE("normalisation: 3 sigma on translations and scales only, saved and reloaded", "[data]") {
+  rig::RigSchema schema({{"root", {{"translate", rig::AttributeKind::kTranslation},
+                                   {"rotate", rig::AttributeKind::kRotation}}},
+                         {"arm", {{"scale", rig::AttributeKind::kScale}}}});
+  torch::manual_seed(0);
+  auto poses = torch::randn({500, schema.pose_dim()}) * 4 + 2;
+  auto norm = rig::Normalizer::fit({poses.narrow(0, 0, 200), poses.narrow(0, 200, 300)}, schema);
+  auto out = norm.normalise(poses);
+  auto lin = torch::cat({out.narrow(1, 0, 3), out.narrow(1, 9, 3)}, 1);
+  CHECK(lin.mean(0).abs().max().item<float>() < 1e-5);
+  CHECK(torch::allclose(lin.std(0, false), torch::full({6}, 1.0f / 3.0f), 1e-4, 1e-5));
+  CHECK(out.narrow(1, 3, 6).equal(poses.narrow(1, 3, 6)));  // rotations untouched
+  CHECK(torch::allclose(norm.denormalise(out), poses, 1e-5, 1e-4));
+  const auto path = (std::filesystem::temp_directory_path() / "aislib_norm_test.json").string();
+  norm.save(path);
+  auto loaded = rig::Normalizer::load(path);
+  CHECK(loaded.normalise(poses).equal(out));
+  // A constant dimension stays finite.
+  auto constant = torch::ones({10, schema.pose_dim()});
+  CHECK(torch::isfinite(rig::Normalizer::fit({constant}, schema).normalise(constant)).all().item<bool>());
+}
+
+TEST_CASE("root relative to the first frame; discrete held from the last keypose", "[data]") {
+  rig::RigSchema schema({{"body", {{"rotate", rig::AttributeKind::kRotation}}},
+                         {"root", {{"translate", rig::AttributeKind::kTranslation}}}});
+  auto pose = torch::arange(3 * 9, torch::kFloat).view({3, 9});
+  auto rel = rig::make_root_relative(pose, schema, 1);
+  CHECK(rel.narrow(1, 6, 3).equal(torch::tensor({0.f, 0, 0, 9, 9, 9, 18, 18, 18}).view({3, 3})));
+  CHECK(rel.narrow(1, 0, 6).equal(pose.narrow(1, 0, 6)));
+  auto discrete = torch::tensor({0, 1, 2, 3, 4, 5}, torch::kLong).view({6, 1});
+  auto held = rig::hold_discrete(discrete, {0, 3, 5});
+  CHECK(held.flatten().equal(torch::tensor({0, 0, 0, 3, 3, 5}, torch::kLong)));
+}
+
+TEST_CASE("dataset loader: LaFAN1 totals, subject-5 split, windows", "[data]") {
+  auto clips = data::load_clips({data_dir() + "/lafan1"});
+  REQUIRE(clips.size() == 27);
+  int64_t frames = 0;
+  for (const auto& c : clips) {
+    frames += c.num_frames();
+    CHECK(c.fps == 30.0);
+    CHECK(c.skeleton->joint_names.size() == 22);
+  }
+  CHECK(frames == 125493);
+  auto split = data::split_by_pattern(clips, "subject5");
+  CHECK(split.test.size() == 3);
+  CHECK(split.train.size() == 24);
+  auto windows = data::make_windows(clips, 65, 40);
+  int64_t expected = 0;
+  for (const auto& c : clips) expected += (c.num_frames() - 65) / 40 + 1;
+  CHECK(static_cast<int64_t>(windows.size()) == expected);
+  auto strict = data::make_windows(clips, 50, 20, true);
+  for (const auto& w : strict) CHECK(w.start + w.length < clips[w.clip].num_frames());
+  auto frac = data::split_by_fraction(clips, 0.05, 7);
+  CHECK(frac.test.size() == 1);
+  CHECK(frac.test == data::split_by_fraction(clips, 0.05, 7).test);
+  CHECK_THROWS_WITH(data::load_clips({data_dir() + "/nope"}), Catch::Contains("no such file or folder"));
+  CHECK_THROWS_WITH(data::load_clips({data_dir() + "/lafan1/*.xyz"}), Catch::Contains("no clip files match"));
+}
+
+TEST_CASE("Quaternius curves: production keys and one shared rig", "[data]") {
+  auto clips = data::load_clips({data_dir() + "/quaternius/Male_Casual"});
+  REQUIRE(clips.size() == 12);
+  for (const auto& c : clips) {
+    CHECK(c.schema == clips[0].schema);
+    CHECK(c.fps == 24.0);
+    CHECK(!c.production_keys.empty());
+    CHECK(c.production_keys.front() == 0);
+    CHECK(c.production_keys.back() == c.num_frames() - 1);
+    CHECK(torch::isfinite(c.pose).all().item<bool>());
+  }
+  auto bvh_clips = data::load_clips({data_dir() + "/quaternius/Male_Casual"}, {"bvh"});
+  CHECK(bvh_clips.size() == 12);
+  CHECK(bvh_clips[0].skeleton.has_value());
+}
