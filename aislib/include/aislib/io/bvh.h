@@ -8,13 +8,16 @@
 
 namespace aislib::io {
 
+/// Deepest joint nesting the reader accepts; deeper files are a ParseError, not a stack overflow.
+inline constexpr int kMaxBvhDepth = 1024;
+
 enum class BvhChannel { kXposition, kYposition, kZposition, kXrotation, kYrotation, kZrotation };
 
 struct BvhJoint {
   std::string name;
-  int parent = -1;                       ///< index into BvhClip::joints, -1 for a root
+  int parent = -1;  ///< index into BvhClip::joints, -1 for a root
   std::array<double, 3> offset{0, 0, 0};
-  std::vector<BvhChannel> channels;      ///< 0, 3 or 6 channels, in file order
+  std::vector<BvhChannel> channels;  ///< 0, 3 or 6 channels (reader accepts 0..6), file order
   bool has_end_site = false;
   std::array<double, 3> end_site{0, 0, 0};
 };
@@ -30,9 +33,9 @@ struct BvhReadOptions {
 };
 
 struct BvhClip {
-  std::string name;                 ///< file stem
-  std::vector<BvhJoint> joints;     ///< depth-first file order; parents precede children
-  double frame_time = 1.0 / 30.0;   ///< seconds per frame
+  std::string name;                ///< file stem
+  std::vector<BvhJoint> joints;    ///< depth-first file order; parents precede children
+  double frame_time = 1.0 / 30.0;  ///< seconds per frame
   int num_frames = 0;
   /// Channel values, row-major [num_frames, num_channels()], in the file's units (degrees).
   std::vector<double> motion;
@@ -45,12 +48,15 @@ struct BvhClip {
   int find_joint(std::string_view name) const;
 };
 
-/// Parses BVH text; `source` names the file in errors ("file:line: expected ...").
+/// Parses BVH text; `source` names the file in errors ("file:line: expected ...") and its stem
+/// becomes BvhClip::name. Throws core::ParseError on malformed text (see docs/io.md).
 BvhClip parse_bvh(std::string_view text, const std::string& source,
                   const BvhReadOptions& options = {});
 BvhClip read_bvh(const std::string& path, const BvhReadOptions& options = {});
 
-/// Writes with tabs and LF, %.6f-style precision sufficient for 1e-4 round trips.
+/// Writes with tabs and LF, %.6f-style precision sufficient for 1e-4 round trips (trailing zeros
+/// trimmed; frame time in shortest round-trip form). Throws core::DataError for a clip that cannot
+/// be written: joints not in depth-first order, motion size mismatch, non-finite values.
 std::string format_bvh(const BvhClip& clip);
 void write_bvh(const BvhClip& clip, const std::string& path);
 
