@@ -84,7 +84,7 @@ TEST_CASE("root relative to the first frame; discrete held from the last keypose
                          {"root", {{"translate", rig::AttributeKind::kTranslation}}}});
   auto pose = torch::arange(3 * 9, torch::kFloat).view({3, 9});
   auto rel = rig::make_root_relative(pose, schema, 1);
-  CHECK(rel.narrow(1, 6, 3).equal(torch::tensor({0.f, 0, 0, 9, 9, 9, 18, 18, 18}).view({3, 3})));
+  CHECK(rel.narrow(1, 6, 3).equal(torch::tensor(std::vector<float>{0, 0, 0, 9, 9, 9, 18, 18, 18}).view({3, 3})));
   CHECK(rel.narrow(1, 0, 6).equal(pose.narrow(1, 0, 6)));
   auto discrete = torch::tensor({0, 1, 2, 3, 4, 5}, torch::kLong).view({6, 1});
   auto held = rig::hold_discrete(discrete, {0, 3, 5});
