@@ -1,0 +1,27 @@
+#pragma once
+// The AIS layer (paper eqs. alpha..blend): alpha = sigmoid(MLP^alpha(h)),
+// p_interp = (1 - alpha) p_prev + alpha p_next, p_synth = MLP^synth(h), beta = sigmoid(MLP^beta(h)),
+// p_pred = (1 - beta) p_interp + beta p_synth; per frame and per pose dimension (rotations are
+// interpolated in the 6D space like every other slot).
+
+#include <torch/nn/pimpl.h>
+
+#include "aislib/models/head.h"
+#include "aislib/models/mlp.h"
+
+namespace aislib::models {
+
+class AisHeadImpl : public Head {
+ public:
+  explicit AisHeadImpl(const HeadOptions& options);
+  ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  std::string name() const override { return "ais"; }
+
+  HeadOptions options;
+  Mlp mlp_alpha{nullptr};
+  Mlp mlp_synth{nullptr};
+  Mlp mlp_beta{nullptr};
+};
+TORCH_MODULE(AisHead);
+
+}  // namespace aislib::models

@@ -1,0 +1,69 @@
+#pragma once
+// The prediction head interface: hidden states h -> pose prediction p_pred, for one masked batch.
+// Heads never see a config; builders (registry.h) make them from HeadOptions.
+
+#include <torch/arg.h>
+#include <torch/nn/module.h>
+
+#include <string>
+#include <vector>
+
+#include "aislib/models/mlp.h"
+#include "aislib/rig/masking.h"
+#include "aislib/rig/schema.h"
+
+namespace aislib::models {
+
+/// A model's output. Every tensor is [B, N, D]; a diagnostic is undefined when the head has no
+/// such quantity. Model::forward sets every tensor to 0 on padding frames.
+struct ModelOutput {
+  torch::Tensor p_pred;    ///< the prediction
+  torch::Tensor alpha;     ///< learned interpolation weights, in [0, 1]
+  torch::Tensor beta;      ///< learned blending gate, in [0, 1]
+  torch::Tensor p_interp;  ///< the interpolation path (learned or fixed)
+  torch::Tensor p_synth;   ///< the MLP path: synthesised pose (ais, direct, fixed_gate) or offset
+};
+
+/// Which slots of p are 6D rotation blocks; all others are linear (translations, scales, scalars).
+struct PoseLayout {
+  int64_t pose_dim = 0;
+  std::vector<int64_t> rotation_offsets;  ///< first slot of every 6D block, increasing
+
+  static PoseLayout from_schema(const rig::RigSchema& schema);
+  /// Throws std::invalid_argument if a block leaves [0, pose_dim) or two blocks overlap.
+  void validate() const;
+};
+
+struct HeadOptions {
+  HeadOptions(int64_t hidden_dim, PoseLayout layout)
+      : hidden_dim_(hidden_dim), layout_(std::move(layout)) {}
+  /// H, the width of the encoder's hidden states.
+  TORCH_ARG(int64_t, hidden_dim);
+  /// D and the rotation blocks.
+  TORCH_ARG(PoseLayout, layout);
+  /// Shared by all the head's MLPs: number of linear layers, hidden width, activation, dropout.
+  TORCH_ARG(int64_t, mlp_depth) = 2;
+  TORCH_ARG(int64_t, mlp_width) = 256;
+  TORCH_ARG(std::string, mlp_activation) = "relu";
+  TORCH_ARG(double, mlp_dropout) = 0.0;
+};
+
+class Head : public torch::nn::Module {
+ public:
+  /// h [B, N, H] (0 on padding); from `batch`: p_prev, p_next [B, N, D], w [B, N], keymask and
+  /// valid [B, N] bool. Returns p_pred and the head's diagnostics, all [B, N, D].
+  virtual ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) = 0;
+  /// The registry name of the head ("ais", "direct", ...).
+  virtual std::string name() const = 0;
+};
+
+/// The options of one of the head's MLPs: H -> D with the shared depth, width, activation.
+MlpOptions head_mlp_options(const HeadOptions& options);
+
+/// p_prev + a * (p_next - p_prev): the paper's (1 - a) p_prev + a p_next, written so that it is
+/// exactly p_prev where p_prev == p_next (at keyposes), whatever a. a broadcasts ([B,N,D] or
+/// [B,N,1]).
+torch::Tensor lerp_keyposes(const torch::Tensor& p_prev, const torch::Tensor& p_next,
+                            const torch::Tensor& a);
+
+}  // namespace aislib::models

@@ -1,0 +1,53 @@
+#pragma once
+// Model = Encoder + Head: S0 -> h -> p_pred. The encoder never knows which head it feeds.
+
+#include <torch/arg.h>
+#include <torch/nn/module.h>
+#include <torch/nn/pimpl.h>
+
+#include <memory>
+#include <string>
+
+#include "aislib/models/encoder.h"
+#include "aislib/models/head.h"
+#include "aislib/rig/masking.h"
+
+namespace aislib::models {
+
+struct ModelOptions {
+  /// Write the input keyposes back into p_pred at key frames, so that they are reproduced exactly
+  /// (default on: animators' keys must not move).
+  TORCH_ARG(bool, enforce_keyposes) = true;
+};
+
+class ModelImpl : public torch::nn::Module {
+ public:
+  /// `encoder->output_dim()` must equal the head's hidden width (the builder guarantees it).
+  ModelImpl(std::shared_ptr<Encoder> encoder, std::shared_ptr<Head> head,
+            const ModelOptions& options = {});
+
+  /// batch.s0 [B, N, D+1], p_prev/p_next [B, N, D], w/keymask/valid [B, N], lengths [B].
+  /// Returns p_pred [B, N, D] and the head's diagnostics; every output is 0 on padding frames.
+  /// Throws std::invalid_argument naming the tensor on a shape mismatch.
+  ModelOutput forward(const rig::MaskedBatch& batch);
+
+  std::shared_ptr<Encoder> encoder;
+  std::shared_ptr<Head> head;
+  ModelOptions options;
+
+  void pretty_print(std::ostream& stream) const override;
+};
+TORCH_MODULE(Model);
+
+/// Number of scalar parameters (trainable or not) of a module and its children.
+int64_t count_parameters(const torch::nn::Module& module);
+
+/// The architecture (torch's module tree) followed by a table of parameter counts for every
+/// submodule, indented by depth, and the total.
+std::string summarize(const ModelImpl& model);
+
+/// Rotation slots mapped back to valid rotations (6D -> Gram–Schmidt -> 6D); other slots
+/// unchanged. Use before export: a prediction's 6D blocks need not be orthonormal. p [..., D].
+torch::Tensor to_valid_rotations(const torch::Tensor& p, const PoseLayout& layout);
+
+}  // namespace aislib::models

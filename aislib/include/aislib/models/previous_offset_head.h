@@ -1,0 +1,22 @@
+#pragma once
+// Previous+offset: the last input keypose plus a learned offset: p_pred = p_prev + MLP(h).
+
+#include <torch/nn/pimpl.h>
+
+#include "aislib/models/head.h"
+#include "aislib/models/mlp.h"
+
+namespace aislib::models {
+
+class PreviousOffsetHeadImpl : public Head {
+ public:
+  explicit PreviousOffsetHeadImpl(const HeadOptions& options);
+  ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  std::string name() const override { return "previous_offset"; }
+
+  HeadOptions options;
+  Mlp mlp_offset{nullptr};
+};
+TORCH_MODULE(PreviousOffsetHead);
+
+}  // namespace aislib::models

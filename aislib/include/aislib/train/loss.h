@@ -1,0 +1,64 @@
+#pragma once
+// The paper's reconstruction loss: a multidimensional L1 with one learnable uncertainty weight per
+// pose dimension (Liebel & Koerner 2018):
+//   L_t = sum_d ( |p_pred - p_gt|_{t,d} / (2 sigma_d^2) + log(1 + sigma_d^2) ),
+// averaged over the counted frames of the batch. Plain L1 (sum_d |p_pred - p_gt|_{t,d}, same
+// averaging) is available for comparison.
+
+#include <torch/arg.h>
+#include <torch/nn/module.h>
+#include <torch/nn/pimpl.h>
+
+#include <vector>
+
+namespace aislib::train {
+
+/// Which frames the loss averages over. Padding frames never count.
+enum class LossFrames {
+  kAll,          ///< every real frame, keyposes included (default; the paper's per-frame loss)
+  kNonKeyposes,  ///< only the frames to in-between
+};
+
+enum class LossWeighting {
+  kUncertainty,  ///< learnable sigma_d (default, paper)
+  kNone,         ///< plain L1
+};
+
+struct PoseLossOptions {
+  explicit PoseLossOptions(int64_t pose_dim) : pose_dim_(pose_dim) {}
+  /// D.
+  TORCH_ARG(int64_t, pose_dim);
+  TORCH_ARG(LossWeighting, weighting) = LossWeighting::kUncertainty;
+  TORCH_ARG(LossFrames, frames) = LossFrames::kAll;
+};
+
+/// The frames that count: valid, and not a keypose when frames = kNonKeyposes. [B, N] bool.
+torch::Tensor loss_frame_mask(const torch::Tensor& valid, const torch::Tensor& keymask,
+                              LossFrames frames);
+
+/// sum_d (|pred - gt| / (2 sigma^2) + log(1 + sigma^2)) averaged over the frames where
+/// frame_mask [B, N] is true (0 when none is). pred, gt [B, N, D], sigma [D].
+torch::Tensor uncertainty_l1(const torch::Tensor& pred, const torch::Tensor& gt,
+                             const torch::Tensor& sigma, const torch::Tensor& frame_mask);
+
+/// sum_d |pred - gt| averaged over the frames where frame_mask is true (0 when none is).
+torch::Tensor frame_l1(const torch::Tensor& pred, const torch::Tensor& gt,
+                       const torch::Tensor& frame_mask);
+
+class PoseLossImpl : public torch::nn::Module {
+ public:
+  explicit PoseLossImpl(const PoseLossOptions& options);
+  /// pred, gt [B, N, D]; valid, keymask [B, N] bool. Returns the scalar loss.
+  torch::Tensor forward(const torch::Tensor& pred, const torch::Tensor& gt,
+                        const torch::Tensor& valid, const torch::Tensor& keymask);
+  /// The sigma_d parameters (empty for plain L1): give them to the optimizer without weight
+  /// decay, which would pull sigma towards 0 and blow up 1 / (2 sigma^2).
+  std::vector<torch::Tensor> sigma_parameters() const;
+  void pretty_print(std::ostream& stream) const override;
+
+  PoseLossOptions options;
+  torch::Tensor sigma;  ///< [D], initialised to 1; undefined for plain L1
+};
+TORCH_MODULE(PoseLoss);
+
+}  // namespace aislib::train

@@ -1,0 +1,20 @@
+#include "aislib/models/fixed_gate_head.h"
+
+namespace aislib::models {
+
+FixedGateHeadImpl::FixedGateHeadImpl(const HeadOptions& options_) : options(options_) {
+  mlp_alpha = register_module("mlp_alpha", Mlp(head_mlp_options(options)));
+  mlp_synth = register_module("mlp_synth", Mlp(head_mlp_options(options)));
+}
+
+ModelOutput FixedGateHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch& batch) {
+  ModelOutput out;
+  out.alpha = torch::sigmoid(mlp_alpha->forward(h));
+  out.p_interp = lerp_keyposes(batch.p_prev, batch.p_next, out.alpha);
+  out.p_synth = mlp_synth->forward(h);
+  out.beta = torch::full_like(out.p_synth, 0.5);
+  out.p_pred = 0.5 * out.p_interp + 0.5 * out.p_synth;
+  return out;
+}
+
+}  // namespace aislib::models

@@ -1,0 +1,41 @@
+#include "aislib/models/head.h"
+
+#include <stdexcept>
+
+namespace aislib::models {
+
+PoseLayout PoseLayout::from_schema(const rig::RigSchema& schema) {
+  PoseLayout layout;
+  layout.pose_dim = schema.pose_dim();
+  for (int offset : schema.rotation_offsets()) layout.rotation_offsets.push_back(offset);
+  layout.validate();
+  return layout;
+}
+
+void PoseLayout::validate() const {
+  if (pose_dim < 1) throw std::invalid_argument("pose layout: D must be >= 1");
+  int64_t end = 0;
+  for (int64_t offset : rotation_offsets) {
+    if (offset < end || offset + 6 > pose_dim) {
+      throw std::invalid_argument("pose layout: 6D block at " + std::to_string(offset) +
+                                  " overlaps the previous one or leaves [0, " +
+                                  std::to_string(pose_dim) + ")");
+    }
+    end = offset + 6;
+  }
+}
+
+MlpOptions head_mlp_options(const HeadOptions& options) {
+  return MlpOptions(options.hidden_dim(), options.layout().pose_dim)
+      .depth(options.mlp_depth())
+      .width(options.mlp_width())
+      .activation(options.mlp_activation())
+      .dropout(options.mlp_dropout());
+}
+
+torch::Tensor lerp_keyposes(const torch::Tensor& p_prev, const torch::Tensor& p_next,
+                            const torch::Tensor& a) {
+  return p_prev + a * (p_next - p_prev);
+}
+
+}  // namespace aislib::models

@@ -1,0 +1,117 @@
+#include "aislib/models/model.h"
+
+#include <fmt/format.h>
+
+#include <sstream>
+#include <stdexcept>
+
+#include "aislib/geometry/rotations.h"
+
+namespace aislib::models {
+namespace {
+
+void expect_shape(const torch::Tensor& t, const char* name, std::vector<int64_t> shape) {
+  if (!t.defined() || t.sizes().vec() != shape) {
+    throw std::invalid_argument(std::string("model input ") + name + ": expected shape " +
+                                c10::str(c10::IntArrayRef(shape)) + ", got " +
+                                (t.defined() ? c10::str(t.sizes()) : std::string("undefined")));
+  }
+}
+
+torch::Tensor zero_padding(const torch::Tensor& t, const torch::Tensor& valid3) {
+  if (!t.defined()) return t;
+  return torch::where(valid3, t, torch::zeros_like(t));
+}
+
+}  // namespace
+
+ModelImpl::ModelImpl(std::shared_ptr<Encoder> encoder_, std::shared_ptr<Head> head_,
+                     const ModelOptions& options_)
+    : encoder(std::move(encoder_)), head(std::move(head_)), options(options_) {
+  if (!encoder || !head) throw std::invalid_argument("Model needs an encoder and a head");
+  encoder = register_module("encoder", encoder);
+  head = register_module("head", head);
+}
+
+ModelOutput ModelImpl::forward(const rig::MaskedBatch& batch) {
+  if (!batch.s0.defined() || batch.s0.dim() != 3) {
+    throw std::invalid_argument("model input s0: expected [B, N, D+1]");
+  }
+  const int64_t b = batch.s0.size(0), n = batch.s0.size(1), d = batch.s0.size(2) - 1;
+  expect_shape(batch.p_prev, "p_prev", {b, n, d});
+  expect_shape(batch.p_next, "p_next", {b, n, d});
+  expect_shape(batch.w, "w", {b, n});
+  expect_shape(batch.keymask, "keymask", {b, n});
+  expect_shape(batch.valid, "valid", {b, n});
+  expect_shape(batch.lengths, "lengths", {b});
+
+  auto h = encoder->forward(batch.s0, batch.lengths);
+  ModelOutput out = head->forward(h, batch);
+  if (out.p_pred.size(-1) != d) {
+    throw std::invalid_argument(fmt::format("the head predicts D = {} but the batch has D = {}",
+                                            out.p_pred.size(-1), d));
+  }
+  if (options.enforce_keyposes()) {
+    // At a keypose l(t) = t, so p_prev holds the input keypose itself.
+    out.p_pred = torch::where(batch.keymask.unsqueeze(2), batch.p_prev, out.p_pred);
+  }
+  const auto valid3 = batch.valid.unsqueeze(2);
+  out.p_pred = zero_padding(out.p_pred, valid3);
+  out.alpha = zero_padding(out.alpha, valid3);
+  out.beta = zero_padding(out.beta, valid3);
+  out.p_interp = zero_padding(out.p_interp, valid3);
+  out.p_synth = zero_padding(out.p_synth, valid3);
+  return out;
+}
+
+void ModelImpl::pretty_print(std::ostream& stream) const {
+  stream << "Model(encoder=" << encoder->name() << ", head=" << head->name()
+         << ", enforce_keyposes=" << (options.enforce_keyposes() ? "true" : "false") << ")";
+}
+
+int64_t count_parameters(const torch::nn::Module& module) {
+  int64_t total = 0;
+  for (const auto& p : module.parameters(/*recurse=*/true)) total += p.numel();
+  return total;
+}
+
+namespace {
+void add_rows(const torch::nn::Module& module, const std::string& name, int depth,
+              std::vector<std::pair<std::string, int64_t>>& rows) {
+  rows.emplace_back(std::string(2 * depth, ' ') + name, count_parameters(module));
+  for (const auto& child : module.named_children()) {
+    add_rows(*child.value(), child.key(), depth + 1, rows);
+  }
+}
+}  // namespace
+
+std::string summarize(const ModelImpl& model) {
+  std::ostringstream os;
+  model.pretty_print(os);
+  os << "\n";
+  for (const auto& child : model.named_children()) {
+    os << "  (" << child.key() << "): ";
+    child.value()->pretty_print(os);
+    os << "\n";
+  }
+  std::vector<std::pair<std::string, int64_t>> rows;
+  for (const auto& child : model.named_children()) add_rows(*child.value(), child.key(), 0, rows);
+  size_t width = 9;
+  for (const auto& r : rows) width = std::max(width, r.first.size());
+  os << "\n" << fmt::format("{:<{}}  {:>12}\n", "submodule", width, "parameters");
+  for (const auto& [name, count] : rows) os << fmt::format("{:<{}}  {:>12}\n", name, width, count);
+  os << fmt::format("{:<{}}  {:>12}\n", "total", width, count_parameters(model));
+  return os.str();
+}
+
+torch::Tensor to_valid_rotations(const torch::Tensor& p, const PoseLayout& layout) {
+  if (layout.rotation_offsets.empty()) return p;
+  auto out = p.clone();
+  for (int64_t offset : layout.rotation_offsets) {
+    auto block = p.narrow(-1, offset, 6);
+    out.narrow(-1, offset, 6).copy_(geometry::matrix_to_sixd(geometry::sixd_to_matrix(block)));
+  }
+  return out;
+}
+
+}  // namespace aislib::models
