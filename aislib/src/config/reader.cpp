@@ -251,6 +251,21 @@ Section Section::section(const std::string& key) {
 
 void Section::allow(const std::string& key) { state_->mark(key); }
 
+std::string Section::raw(const std::string& key) const {
+  const YAML::Node n = state_->get(key);
+  if (absent(n)) return "";
+  YAML::Emitter out;
+  out << n;
+  return out.c_str();
+}
+
+std::vector<std::string> Section::keys() const {
+  std::vector<std::string> out;
+  if (!state_->node.IsMap()) return out;
+  for (const auto& kv : state_->node) out.push_back(kv.first.Scalar());
+  return out;
+}
+
 bool Section::has(const std::string& key) const { return !absent(state_->get(key)); }
 
 void Section::report(const std::string& key, const std::string& message) {
@@ -311,6 +326,13 @@ Document Document::from_file(const std::string& path) {
 Document Document::from_string(const std::string& text, const std::string& source) {
   Document doc;
   doc.impl_ = parse(text, source);
+  return doc;
+}
+
+Document Document::from_string(const std::string& text, const std::string& source,
+                               const std::string& base_dir) {
+  Document doc = from_string(text, source);
+  doc.impl_->base_dir = base_dir;
   return doc;
 }
 

@@ -87,6 +87,10 @@ class Section {
 
   /// Marks `key` known without reading it (for keys another reader handles).
   void allow(const std::string& key);
+  /// The value of `key` as YAML text ("" when absent), for readers of lists and free-form values.
+  std::string raw(const std::string& key) const;
+  /// The keys present in this mapping, in file order.
+  std::vector<std::string> keys() const;
   bool has(const std::string& key) const;
   /// Records an issue on `key` (for checks across several keys).
   void report(const std::string& key, const std::string& message);
@@ -114,6 +118,9 @@ class Document {
   static Document from_file(const std::string& path);
   /// `source` names the text in messages. JSON text is accepted (JSON is YAML).
   static Document from_string(const std::string& text, const std::string& source = "<string>");
+  /// As from_string, with relative paths in values resolved against `base_dir`.
+  static Document from_string(const std::string& text, const std::string& source,
+                              const std::string& base_dir);
 
   /// Applies an override "a.b.c=value" (value parsed as YAML; intermediate maps are created).
   /// Throws ConfigError on a malformed assignment.

@@ -1,0 +1,279 @@
+#include "aislib/train/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <functional>
+#include <nlohmann/json.hpp>
+
+#include "aislib/core/error.h"
+#include "aislib/models/builder.h"
+
+namespace fs = std::filesystem;
+
+namespace aislib::train {
+namespace {
+
+using config::Bounds;
+using config::Section;
+
+std::vector<std::string> string_list(Section& s, const std::string& key, std::vector<std::string> fallback) {
+  // A list of scalars, or a single scalar meaning a one-element list.
+  s.allow(key);
+  if (!s.has(key)) return fallback;
+  std::vector<std::string> out;
+  const std::string text = s.raw(key);
+  try {
+    YAML::Node n = YAML::Load(text);
+    if (n.IsScalar()) return {n.Scalar()};
+    if (!n.IsSequence()) {
+      s.report(key, "expected a list of strings");
+      return fallback;
+    }
+    for (const auto& item : n) {
+      if (!item.IsScalar()) {
+        s.report(key, "expected a list of strings, got a nested value");
+        return fallback;
+      }
+      out.push_back(item.Scalar());
+    }
+  } catch (const YAML::Exception& e) {
+    s.report(key, e.what());
+    return fallback;
+  }
+  return out;
+}
+
+DataConfig read_data(Section s) {
+  DataConfig c;
+  c.source = s.choice("source", c.source, {"generated", "files"}, "data source");
+  c.paths = string_list(s, "paths", {});
+  c.prefer = s.choice("prefer", c.prefer, {"auto", "bvh", "curves"}, "file preference");
+  Section g = s.section("generator");
+  c.hours = g.number("hours", c.hours, Bounds<double>{0.0, 1000.0, false});
+  if (g.has("hours") && c.hours <= 0) g.report("hours", "must be > 0");
+  c.pose_dim = g.integer("pose_dim", c.pose_dim, Bounds<int64_t>::between(8, 4096));
+  c.generator_seed = static_cast<uint64_t>(g.integer("seed", 1, Bounds<int64_t>::at_least(0)));
+  c.style = g.string("style", c.style);
+  g.finish();
+  c.window = s.integer("window", c.window, Bounds<int64_t>::between(4, 100000));
+  c.eval_window = s.integer("eval_window", c.window, Bounds<int64_t>::between(4, 100000));
+  c.eval_stride = s.integer("eval_stride", c.eval_window, Bounds<int64_t>::at_least(1));
+  c.test_fraction = s.number("test_fraction", c.test_fraction, Bounds<double>::half_open(0.0, 1.0));
+  c.test_pattern = s.string("test_pattern", c.test_pattern);
+  c.val_fraction = s.number("val_fraction", c.val_fraction, Bounds<double>::half_open(0.0, 1.0));
+  c.split_seed = static_cast<uint64_t>(s.integer("split_seed", 0, Bounds<int64_t>::at_least(0)));
+  if (c.source == "files" && c.paths.empty()) s.report("paths", "data.source is 'files' but no paths are given");
+  s.finish();
+  return c;
+}
+
+TrainConfig read_train(Section s) {
+  TrainConfig c;
+  c.steps = s.integer("steps", c.steps, Bounds<int64_t>::at_least(1));
+  c.batch_size = s.integer("batch_size", c.batch_size, Bounds<int64_t>::at_least(1));
+  Section o = s.section("optim");
+  c.optim.optimizer = o.choice("optimizer", c.optim.optimizer, {"adam", "adamw"}, "optimizer");
+  c.optim.lr = o.number("lr", c.optim.lr, Bounds<double>{0.0, 10.0, false});
+  if (o.has("lr") && c.optim.lr <= 0) o.report("lr", "must be > 0");
+  c.optim.weight_decay = o.number("weight_decay", c.optim.weight_decay, Bounds<double>::at_least(0.0));
+  c.optim.beta1 = o.number("beta1", c.optim.beta1, Bounds<double>::half_open(0.0, 1.0));
+  c.optim.beta2 = o.number("beta2", c.optim.beta2, Bounds<double>::half_open(0.0, 1.0));
+  c.optim.warmup_steps = o.integer("warmup_steps", c.optim.warmup_steps, Bounds<int64_t>::at_least(0));
+  c.optim.lr_schedule = o.choice("lr_schedule", c.optim.lr_schedule, {"cosine", "step", "constant"}, "lr schedule");
+  c.optim.step_every = o.integer("step_every", c.optim.step_every, Bounds<int64_t>::at_least(1));
+  c.optim.step_gamma = o.number("step_gamma", c.optim.step_gamma, Bounds<double>::between(0.0, 1.0));
+  c.optim.min_lr_ratio = o.number("min_lr_ratio", c.optim.min_lr_ratio, Bounds<double>::between(0.0, 1.0));
+  c.optim.grad_clip = o.number("grad_clip", c.optim.grad_clip, Bounds<double>::at_least(0.0));
+  o.finish();
+  c.loss = s.choice("loss", c.loss, {"uncertainty", "l1"}, "loss");
+  c.loss_frames = s.choice("loss_frames", c.loss_frames, {"all", "non_keyposes"}, "loss frame set");
+  c.val_every = s.integer("val_every", c.val_every, Bounds<int64_t>::at_least(1));
+  c.log_every = s.integer("log_every", c.log_every, Bounds<int64_t>::at_least(1));
+  c.early_stop_patience = s.integer("early_stop_patience", 0, Bounds<int64_t>::at_least(0));
+  c.seed = static_cast<uint64_t>(s.integer("seed", 0, Bounds<int64_t>::at_least(0)));
+  c.workers = s.integer("workers", c.workers, Bounds<int64_t>::between(1, 64));
+  c.prefetch = s.integer("prefetch", c.prefetch, Bounds<int64_t>::between(1, 256));
+  c.threads = s.integer("threads", c.threads, Bounds<int64_t>::between(0, 1024));
+  s.finish();
+  return c;
+}
+
+EvalConfig read_eval(Section s) {
+  EvalConfig c;
+  c.sets = string_list(s, "sets", c.sets);
+  for (const auto& set : c.sets) {
+    if (set != "algo" && set != "rand" && set != "prod") {
+      s.report("sets", "unknown evaluation set '" + set + "' (known: algo, rand, prod)");
+    }
+  }
+  c.rand_ratio = s.number("rand_ratio", c.rand_ratio, Bounds<double>::half_open(0.0, 1.0));
+  c.seed = static_cast<uint64_t>(s.integer("seed", 1234, Bounds<int64_t>::at_least(0)));
+  c.batch_size = s.integer("batch_size", c.batch_size, Bounds<int64_t>::at_least(1));
+  s.finish();
+  return c;
+}
+
+/// Deep merge: values of `over` replace those of `base`; mappings merge key by key.
+YAML::Node merge(const YAML::Node& base, const YAML::Node& over) {
+  if (!base.IsMap() || !over.IsMap()) return YAML::Clone(over);
+  YAML::Node out = YAML::Clone(base);
+  for (const auto& kv : over) {
+    const std::string key = kv.first.Scalar();
+    out[key] = out[key] ? merge(out[key], kv.second) : YAML::Clone(kv.second);
+  }
+  return out;
+}
+
+YAML::Node load_with_defaults(const std::string& path, int depth) {
+  if (depth > 16) throw core::Error(core::ErrorClass::kConfig, path + ": defaults nested deeper than 16 files (a cycle?)");
+  YAML::Node node;
+  try {
+    node = YAML::Load(core::read_text_file(path));
+  } catch (const YAML::Exception& e) {
+    throw core::ParseError(path, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.msg);
+  }
+  if (!node.IsMap()) throw core::ParseError(path, 1, "the top level of a config must be a mapping");
+  YAML::Node defaults = node["defaults"];
+  if (!defaults) return node;
+  std::vector<std::string> files;
+  if (defaults.IsScalar()) files.push_back(defaults.Scalar());
+  if (defaults.IsSequence()) {
+    for (const auto& d : defaults) files.push_back(d.Scalar());
+  }
+  YAML::Node merged(YAML::NodeType::Map);
+  for (const auto& f : files) {
+    const fs::path p = fs::path(f).is_absolute() ? fs::path(f) : fs::path(path).parent_path() / f;
+    merged = merge(merged, load_with_defaults(p.string(), depth + 1));
+  }
+  node.remove("defaults");
+  return merge(merged, node);
+}
+
+}  // namespace
+
+schedules::ScheduleOptions read_schedule_options(Section s) {
+  schedules::ScheduleOptions o;
+  o.name = s.choice("name", o.name, schedules::schedule_names(), "schedule");
+  o.augmentation = static_cast<int>(s.integer("augmentation", 0, Bounds<int64_t>::between(0, 3)));
+  o.ratio = s.number("ratio", o.ratio, Bounds<double>::half_open(0.0, 1.0));
+  o.interval = s.integer("interval", o.interval, Bounds<int64_t>::at_least(1));
+  o.lafan1_gap = s.integer("lafan1_gap", o.lafan1_gap, Bounds<int64_t>::at_least(-1));
+  o.lafan1_context = s.integer("lafan1_context", o.lafan1_context, Bounds<int64_t>::at_least(1));
+  Section d = s.section("dba");
+  o.dba.sigma0 = d.number("sigma0", o.dba.sigma0, Bounds<double>{0.01, 1000.0, false});
+  o.dba.num_scales = static_cast<int>(d.integer("num_scales", o.dba.num_scales, Bounds<int64_t>::between(1, 64)));
+  o.dba.min_scales = static_cast<int>(d.integer("min_scales", o.dba.min_scales, Bounds<int64_t>::between(1, 64)));
+  o.dba.rest_threshold = d.number("rest_threshold", o.dba.rest_threshold, Bounds<double>::at_least(0.0));
+  o.dba.track_radius = d.number("track_radius", o.dba.track_radius, Bounds<double>{0.0, 1000.0, false});
+  o.dba.min_gap = d.integer("min_gap", o.dba.min_gap, Bounds<int64_t>::at_least(1));
+  d.finish();
+  s.finish();
+  return o;
+}
+
+nlohmann::json schedule_to_json(const schedules::ScheduleOptions& o) {
+  return {{"name", o.name},
+          {"augmentation", o.augmentation},
+          {"ratio", o.ratio},
+          {"interval", o.interval},
+          {"lafan1_gap", o.lafan1_gap},
+          {"lafan1_context", o.lafan1_context},
+          {"dba",
+           {{"sigma0", o.dba.sigma0},
+            {"num_scales", o.dba.num_scales},
+            {"min_scales", o.dba.min_scales},
+            {"rest_threshold", o.dba.rest_threshold},
+            {"track_radius", o.dba.track_radius},
+            {"min_gap", o.dba.min_gap}}}};
+}
+
+RunConfig read_run_config(const config::Document& doc, const std::vector<std::string>& allow) {
+  config::Diagnostics diag;
+  Section root = doc.root(diag);
+  RunConfig c;
+  c.name = root.string("name", c.name);
+  for (const auto& key : allow) root.allow(key);
+  root.allow("defaults");
+  c.data = read_data(root.section("data"));
+  c.model = models::read_model_config(root.section("model"));
+  c.schedule = read_schedule_options(root.section("schedule"));
+  c.train = read_train(root.section("train"));
+  c.eval = read_eval(root.section("eval"));
+  root.finish();
+  // Resolve data paths against the config file's folder.
+  if (!root.base_dir().empty()) {
+    for (auto& p : c.data.paths) {
+      if (!fs::path(p).is_absolute()) p = (fs::path(root.base_dir()) / p).lexically_normal().string();
+    }
+  }
+  diag.throw_if_any(doc.source());
+  return c;
+}
+
+config::Document load_document(const std::string& path, const std::vector<std::string>& overrides) {
+  YAML::Node node = load_with_defaults(path, 0);
+  YAML::Emitter out;
+  out << node;
+  auto doc = config::Document::from_string(out.c_str(), path, fs::path(path).parent_path().string());
+  for (const auto& o : overrides) doc.set(o);
+  return doc;
+}
+
+RunConfig load_run_config(const std::string& path, const std::vector<std::string>& overrides) {
+  return read_run_config(load_document(path, overrides));
+}
+
+nlohmann::json to_json(const RunConfig& c) {
+  nlohmann::json data = {{"source", c.data.source},
+                         {"paths", c.data.paths},
+                         {"prefer", c.data.prefer},
+                         {"generator",
+                          {{"hours", c.data.hours},
+                           {"pose_dim", c.data.pose_dim},
+                           {"seed", c.data.generator_seed},
+                           {"style", c.data.style}}},
+                         {"window", c.data.window},
+                         {"eval_window", c.data.eval_window},
+                         {"eval_stride", c.data.eval_stride},
+                         {"test_fraction", c.data.test_fraction},
+                         {"test_pattern", c.data.test_pattern},
+                         {"val_fraction", c.data.val_fraction},
+                         {"split_seed", c.data.split_seed}};
+  const auto& o = c.train.optim;
+  nlohmann::json train = {{"steps", c.train.steps},
+                          {"batch_size", c.train.batch_size},
+                          {"optim",
+                           {{"optimizer", o.optimizer},
+                            {"lr", o.lr},
+                            {"weight_decay", o.weight_decay},
+                            {"beta1", o.beta1},
+                            {"beta2", o.beta2},
+                            {"warmup_steps", o.warmup_steps},
+                            {"lr_schedule", o.lr_schedule},
+                            {"step_every", o.step_every},
+                            {"step_gamma", o.step_gamma},
+                            {"min_lr_ratio", o.min_lr_ratio},
+                            {"grad_clip", o.grad_clip}}},
+                          {"loss", c.train.loss},
+                          {"loss_frames", c.train.loss_frames},
+                          {"val_every", c.train.val_every},
+                          {"log_every", c.train.log_every},
+                          {"early_stop_patience", c.train.early_stop_patience},
+                          {"seed", c.train.seed},
+                          {"workers", c.train.workers},
+                          {"prefetch", c.train.prefetch},
+                          {"threads", c.train.threads}};
+  nlohmann::json eval = {{"sets", c.eval.sets},
+                         {"rand_ratio", c.eval.rand_ratio},
+                         {"seed", c.eval.seed},
+                         {"batch_size", c.eval.batch_size}};
+  return {{"name", c.name},
+          {"data", data},
+          {"model", config::to_json(c.model)},
+          {"schedule", schedule_to_json(c.schedule)},
+          {"train", train},
+          {"eval", eval}};
+}
+
+}  // namespace aislib::train
