@@ -1,0 +1,98 @@
+#pragma once
+// Training data: prepared clips (schema, normalisation, split) and the background pipeline that
+// keeps the next batches ready. Every batch is a pure function of (seed, step), so the data order
+// is the same whatever the thread timing, and a resumed run sees the batches it would have seen.
+
+#include <torch/types.h>
+
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "aislib/rig/clip.h"
+#include "aislib/rig/masking.h"
+#include "aislib/schedules/schedule.h"
+
+namespace aislib::train {
+
+/// Clips ready for training: one shared rig, statistics fitted on the training clips.
+struct PreparedData {
+  rig::RigSchema schema;
+  rig::Normalizer normalizer;
+  std::vector<rig::Clip> clips;
+  std::vector<int> train, val, test;  ///< clip indices
+};
+
+/// Splits clips (test by pattern or fraction, then validation from the training clips) and fits
+/// the normaliser on root-relative training windows. All clips must share one schema.
+PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
+                          const std::string& test_pattern, double val_fraction, uint64_t split_seed,
+                          int64_t window);
+
+/// Frames [start, start+length) of a clip, root-relative to the window's first frame and
+/// normalised: [length, D] float32.
+torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int64_t length);
+
+/// The clip's production keys inside [start, start+length), shifted to window frames.
+std::vector<int64_t> window_production_keys(const rig::Clip& clip, int64_t start, int64_t length);
+
+struct Batch {
+  int64_t step = 0;
+  rig::MaskedBatch masked;
+  torch::Tensor target;       ///< [B, N, D] ground truth (normalised)
+  std::vector<int> clips;     ///< clip index per sequence
+  std::vector<int64_t> starts;
+};
+
+/// Pads [L_b, D] sequences and their keyposes into one MaskedBatch.
+Batch collate(const std::vector<torch::Tensor>& poses, const std::vector<std::vector<int64_t>>& keys);
+
+/// Batch `step`: windows drawn uniformly over all training windows of `window` frames (a clip
+/// shorter than the window gives one padded sequence), keyposes from `schedule`; the RNG is seeded
+/// from (seed, step) only.
+Batch make_training_batch(const PreparedData& data, const schedules::Schedule& schedule,
+                          int64_t step, uint64_t seed, int64_t batch_size, int64_t window);
+
+struct PipelineOptions {
+  int64_t batch_size = 16;
+  int64_t window = 64;
+  uint64_t seed = 0;
+  int64_t workers = 2;
+  int64_t prefetch = 4;
+  int64_t first_step = 0;
+  int64_t last_step = 0;  ///< exclusive
+};
+
+/// Background workers that prepare batches first_step, first_step+1, ... ahead of the trainer.
+class BatchPipeline {
+ public:
+  BatchPipeline(const PreparedData& data, schedules::SchedulePtr schedule, PipelineOptions options);
+  ~BatchPipeline();
+  BatchPipeline(const BatchPipeline&) = delete;
+  BatchPipeline& operator=(const BatchPipeline&) = delete;
+
+  /// The batch of the next step, in order; blocks until it is ready. Rethrows a worker's error.
+  Batch next();
+  /// Total seconds next() spent waiting for data.
+  double wait_seconds() const { return wait_seconds_; }
+
+ private:
+  void work(int64_t worker);
+  const PreparedData& data_;
+  schedules::SchedulePtr schedule_;
+  PipelineOptions options_;
+  std::mutex mutex_;
+  std::condition_variable ready_, space_;
+  std::map<int64_t, Batch> done_;
+  std::exception_ptr error_;
+  int64_t next_step_;
+  bool stop_ = false;
+  double wait_seconds_ = 0;
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace aislib::train

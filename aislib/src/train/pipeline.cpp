@@ -1,0 +1,178 @@
+#include "aislib/train/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include <torch/torch.h>
+
+#include "aislib/core/error.h"
+#include "aislib/data/dataset.h"
+#include "aislib/schedules/rng.h"
+
+namespace aislib::train {
+
+PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
+                          const std::string& test_pattern, double val_fraction, uint64_t split_seed,
+                          int64_t window) {
+  if (clips.empty()) throw core::DataError("no clips to train on");
+  for (const auto& c : clips) {
+    if (!(c.schema == clips[0].schema)) {
+      throw core::DataError("clip '" + c.name + "' has another rig than '" + clips[0].name +
+                            "': " + c.schema.difference(clips[0].schema));
+    }
+  }
+  PreparedData out;
+  out.schema = clips[0].schema;
+  auto split = test_pattern.empty() ? data::split_by_fraction(clips, test_fraction, split_seed)
+                                    : data::split_by_pattern(clips, test_pattern);
+  out.test = split.test;
+  // Validation clips come out of the training clips, by the same deterministic hash split.
+  std::vector<rig::Clip> train_view;
+  for (int i : split.train) train_view.push_back(rig::Clip{clips[i].name});
+  auto inner = data::split_by_fraction(train_view, val_fraction, split_seed + 1);
+  for (int i : inner.train) out.train.push_back(split.train[i]);
+  for (int i : inner.test) out.val.push_back(split.train[i]);
+  if (out.train.empty()) throw core::DataError("the split leaves no training clips");
+  if (out.val.empty()) out.val = out.train;  // tiny datasets: validate on training clips
+
+  std::vector<torch::Tensor> stats;
+  for (int i : out.train) {
+    const auto& c = clips[i];
+    const int64_t n = c.num_frames();
+    const int64_t len = std::min(window, n);
+    for (int64_t s = 0; s + len <= n; s += std::max<int64_t>(1, len / 2)) {
+      stats.push_back(rig::make_root_relative(c.pose.narrow(0, s, len), c.schema, c.root_controller));
+    }
+  }
+  out.normalizer = rig::Normalizer::fit(stats, out.schema);
+  out.clips = std::move(clips);
+  return out;
+}
+
+torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int64_t length) {
+  const auto& c = data.clips.at(clip);
+  auto p = rig::make_root_relative(c.pose.narrow(0, start, length), c.schema, c.root_controller);
+  return data.normalizer.normalise(p).contiguous();
+}
+
+std::vector<int64_t> window_production_keys(const rig::Clip& clip, int64_t start, int64_t length) {
+  std::vector<int64_t> keys;
+  for (int64_t k : clip.production_keys) {
+    if (k >= start && k < start + length) keys.push_back(k - start);
+  }
+  return keys;
+}
+
+Batch collate(const std::vector<torch::Tensor>& poses, const std::vector<std::vector<int64_t>>& keys) {
+  const int64_t B = static_cast<int64_t>(poses.size());
+  int64_t N = 0;
+  for (const auto& p : poses) N = std::max(N, p.size(0));
+  const int64_t D = poses.at(0).size(1);
+  auto target = torch::zeros({B, N, D});
+  auto keymask = torch::zeros({B, N}, torch::kBool);
+  std::vector<int64_t> lengths(B);
+  auto km = keymask.accessor<bool, 2>();
+  for (int64_t b = 0; b < B; ++b) {
+    lengths[b] = poses[b].size(0);
+    target[b].narrow(0, 0, lengths[b]).copy_(poses[b]);
+    for (int64_t k : keys[b]) km[b][k] = true;
+  }
+  Batch out;
+  out.target = target;
+  out.masked = rig::make_masked_batch(target, keymask, torch::tensor(lengths, torch::kLong));
+  return out;
+}
+
+Batch make_training_batch(const PreparedData& data, const schedules::Schedule& schedule,
+                          int64_t step, uint64_t seed, int64_t batch_size, int64_t window) {
+  schedules::Rng rng(schedules::derive_seed(seed, static_cast<uint64_t>(step)));
+  // Windows are drawn uniformly over every possible (clip, start) of the training clips.
+  std::vector<int64_t> counts;
+  int64_t total = 0;
+  for (int i : data.train) {
+    const int64_t n = data.clips[i].num_frames();
+    total += std::max<int64_t>(1, n - window + 1);
+    counts.push_back(total);
+  }
+  std::vector<torch::Tensor> poses;
+  std::vector<std::vector<int64_t>> keys;
+  Batch out;
+  for (int64_t b = 0; b < batch_size; ++b) {
+    const int64_t r = schedules::uniform_int(rng, 0, total - 1);
+    const size_t j = std::upper_bound(counts.begin(), counts.end(), r) - counts.begin();
+    const int clip = data.train[j];
+    const auto& c = data.clips[clip];
+    const int64_t length = std::min(window, c.num_frames());
+    const int64_t start = r - (j == 0 ? 0 : counts[j - 1]);
+    auto pose = window_pose(data, clip, start, length);
+    schedules::ScheduleInput input;
+    input.pose = pose;
+    rig::Clip view;  // production keys in window frames, for the `production` schedule
+    if (!c.production_keys.empty()) {
+      view.pose = pose;
+      view.production_keys = window_production_keys(c, start, length);
+      input.clip = &view;
+    }
+    keys.push_back(schedule.select(input, rng));
+    poses.push_back(pose);
+    out.clips.push_back(clip);
+    out.starts.push_back(start);
+  }
+  Batch collated = collate(poses, keys);
+  collated.step = step;
+  collated.clips = std::move(out.clips);
+  collated.starts = std::move(out.starts);
+  return collated;
+}
+
+BatchPipeline::BatchPipeline(const PreparedData& data, schedules::SchedulePtr schedule, PipelineOptions options)
+    : data_(data), schedule_(std::move(schedule)), options_(options), next_step_(options.first_step) {
+  for (int64_t w = 0; w < options_.workers; ++w) threads_.emplace_back([this, w] { work(w); });
+}
+
+BatchPipeline::~BatchPipeline() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  space_.notify_all();
+  ready_.notify_all();
+  for (auto& t : threads_) t.join();
+}
+
+void BatchPipeline::work(int64_t worker) {
+  // Worker w prepares steps first + w, first + w + W, ...; prefetch bounds how far ahead.
+  for (int64_t step = options_.first_step + worker; step < options_.last_step; step += options_.workers) {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      space_.wait(lock, [&] { return stop_ || step < next_step_ + options_.prefetch; });
+      if (stop_) return;
+    }
+    try {
+      Batch b = make_training_batch(data_, *schedule_, step, options_.seed, options_.batch_size, options_.window);
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_.emplace(step, std::move(b));
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!error_) error_ = std::current_exception();
+    }
+    ready_.notify_all();
+  }
+}
+
+Batch BatchPipeline::next() {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (next_step_ >= options_.last_step) throw std::out_of_range("the pipeline has no more steps");
+  ready_.wait(lock, [&] { return error_ || done_.count(next_step_) > 0; });
+  if (error_) std::rethrow_exception(error_);
+  Batch b = std::move(done_.at(next_step_));
+  done_.erase(next_step_);
+  ++next_step_;
+  lock.unlock();
+  space_.notify_all();
+  wait_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return b;
+}
+
+}  // namespace aislib::train
