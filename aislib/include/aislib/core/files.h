@@ -1,0 +1,19 @@
+#pragma once
+// Crash-safe file writing. Torch-free.
+
+#include <string>
+
+namespace aislib::core {
+
+/// Writes `bytes` to a temporary file beside `path`, fsyncs it, renames it over `path` and fsyncs
+/// the folder: a crash or a full disk leaves either the old file or the new one, never a mix.
+/// Throws IoError naming the path (the temporary file is removed).
+void write_file_atomic(const std::string& path, const std::string& bytes);
+
+/// fsync of a file or folder; throws IoError.
+void fsync_path(const std::string& path);
+
+/// Points the symlink `link` at `target` atomically (a new link renamed over the old one).
+void replace_symlink(const std::string& link, const std::string& target);
+
+}  // namespace aislib::core

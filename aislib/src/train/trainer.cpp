@@ -1,0 +1,441 @@
+#include "aislib/train/trainer.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <fmt/format.h>
+#include <torch/torch.h>
+
+#include "aislib/core/error.h"
+#include "aislib/core/files.h"
+#include "aislib/core/logging.h"
+#include "aislib/core/progress.h"
+#include "aislib/data/dataset.h"
+#include "aislib/eval/metrics.h"
+#include "aislib/models/builder.h"
+#include "aislib/models/checkpoint.h"
+#include "aislib/schedules/registry.h"
+#include "aislib/train/loss.h"
+
+namespace fs = std::filesystem;
+
+namespace aislib::train {
+namespace {
+
+std::atomic<int> g_signal{0};
+extern "C" void on_signal(int sig) { g_signal.store(sig); }
+
+/// Installs SIGINT/SIGTERM handlers for the lifetime of a training run.
+class SignalScope {
+ public:
+  SignalScope() {
+    g_signal.store(0);
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~SignalScope() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
+std::string step_dir_name(int64_t step) { return fmt::format("checkpoints/step_{:08d}", step); }
+
+/// The validation set: windows of the validation clips with the training schedule's
+/// non-augmented keyposes (fixed seed), collated once.
+std::vector<Batch> validation_batches(const RunConfig& config, const PreparedData& data) {
+  auto options = config.schedule;
+  options.augmentation = 0;
+  auto schedule = schedules::make_schedule(options);
+  schedules::Rng rng(schedules::derive_seed(config.eval.seed, 7));
+  std::vector<Batch> out;
+  std::vector<torch::Tensor> poses;
+  std::vector<std::vector<int64_t>> keys;
+  auto flush = [&] {
+    if (poses.empty()) return;
+    out.push_back(collate(poses, keys));
+    poses.clear();
+    keys.clear();
+  };
+  const int64_t L = config.data.eval_window;
+  for (int clip : data.val) {
+    const auto& c = data.clips[clip];
+    const int64_t n = c.num_frames();
+    for (int64_t s = 0; s == 0 || s + L <= n; s += config.data.eval_stride) {
+      const int64_t len = std::min(L, n - s);
+      if (len < 2) break;
+      auto pose = window_pose(data, clip, s, len);
+      schedules::ScheduleInput input;
+      input.pose = pose;
+      rig::Clip view;
+      if (!c.production_keys.empty()) {
+        view.pose = pose;
+        view.production_keys = window_production_keys(c, s, len);
+        input.clip = &view;
+      }
+      keys.push_back(schedule->select(input, rng));
+      poses.push_back(pose);
+      if (static_cast<int64_t>(poses.size()) == config.eval.batch_size) flush();
+      if (len < L) break;
+    }
+  }
+  flush();
+  return out;
+}
+
+double validate(models::ModelImpl& model, const std::vector<Batch>& batches) {
+  torch::NoGradGuard no_grad;
+  const bool was_training = model.is_training();
+  model.eval();
+  double total = 0;
+  int64_t count = 0;
+  for (const auto& b : batches) {
+    auto out = model.forward(b.masked);
+    auto s = eval::stl1(out.p_pred, b.target, b.masked.keymask, b.masked.lengths);
+    total += s.sum().item<double>();
+    count += s.size(0);
+  }
+  model.train(was_training);
+  return count ? total / static_cast<double>(count) : 0.0;
+}
+
+struct TrainingState {
+  int64_t step = 0;
+  double best_val = std::numeric_limits<double>::infinity();
+  int64_t bad_validations = 0;
+};
+
+std::string save_state_bytes(torch::optim::Optimizer& optimizer, const train::PoseLossImpl& loss,
+                             const TrainingState& st) {
+  torch::serialize::OutputArchive archive;
+  optimizer.save(archive);
+  if (loss.sigma.defined()) archive.write("loss_sigma", loss.sigma.detach());
+  archive.write("step", torch::tensor(st.step, torch::kLong));
+  archive.write("best_val", torch::tensor(st.best_val, torch::kDouble));
+  archive.write("bad_validations", torch::tensor(st.bad_validations, torch::kLong));
+  std::ostringstream os;
+  archive.save_to(os);
+  return os.str();
+}
+
+TrainingState load_state(const std::string& path, torch::optim::Optimizer& optimizer, train::PoseLossImpl& loss) {
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path);
+  } catch (const c10::Error& e) {
+    throw models::CheckpointError("cannot read training state '" + path + "': " + e.what_without_backtrace());
+  }
+  optimizer.load(archive);
+  TrainingState st;
+  torch::Tensor t;
+  if (loss.sigma.defined()) {
+    archive.read("loss_sigma", t);
+    torch::NoGradGuard g;
+    loss.sigma.copy_(t);
+  }
+  archive.read("step", t);
+  st.step = t.item<int64_t>();
+  archive.read("best_val", t);
+  st.best_val = t.item<double>();
+  archive.read("bad_validations", t);
+  st.bad_validations = t.item<int64_t>();
+  return st;
+}
+
+void append_jsonl(const std::string& path, const nlohmann::json& record) {
+  std::ofstream out(path, std::ios::app);
+  out << record.dump() << "\n";
+  out.flush();
+  if (!out) throw core::IoError("cannot append to '" + path + "'");
+}
+
+/// Keeps the records of steps <= step (a resumed run rewrites what came after).
+void truncate_jsonl(const std::string& path, int64_t step) {
+  if (!fs::exists(path)) return;
+  std::ifstream in(path);
+  std::string line, kept;
+  while (std::getline(in, line)) {
+    try {
+      auto j = nlohmann::json::parse(line);
+      if (j.value("step", int64_t{0}) <= step) kept += line + "\n";
+    } catch (const nlohmann::json::exception&) {
+      // A torn last line of a killed run.
+    }
+  }
+  core::write_file_atomic(path, kept);
+}
+
+std::unique_ptr<torch::optim::Optimizer> make_optimizer(const OptimConfig& o, models::ModelImpl& model,
+                                                        train::PoseLossImpl& loss) {
+  // sigma_d gets no weight decay: decay would pull it to 0 and blow up 1 / (2 sigma^2).
+  std::vector<torch::Tensor> weights = model.parameters();
+  std::vector<torch::Tensor> sigmas = loss.sigma_parameters();
+  std::vector<torch::optim::OptimizerParamGroup> groups;
+  if (o.optimizer == "adamw") {
+    auto base = torch::optim::AdamWOptions(o.lr).betas({o.beta1, o.beta2}).weight_decay(o.weight_decay);
+    groups.emplace_back(weights, std::make_unique<torch::optim::AdamWOptions>(base));
+    if (!sigmas.empty()) {
+      groups.emplace_back(sigmas, std::make_unique<torch::optim::AdamWOptions>(
+                                      torch::optim::AdamWOptions(base).weight_decay(0)));
+    }
+    return std::make_unique<torch::optim::AdamW>(std::move(groups), base);
+  }
+  auto base = torch::optim::AdamOptions(o.lr).betas({o.beta1, o.beta2}).weight_decay(o.weight_decay);
+  groups.emplace_back(weights, std::make_unique<torch::optim::AdamOptions>(base));
+  if (!sigmas.empty()) {
+    groups.emplace_back(sigmas, std::make_unique<torch::optim::AdamOptions>(
+                                    torch::optim::AdamOptions(base).weight_decay(0)));
+  }
+  return std::make_unique<torch::optim::Adam>(std::move(groups), base);
+}
+
+void set_lr(torch::optim::Optimizer& optimizer, double lr) {
+  for (auto& g : optimizer.param_groups()) g.options().set_lr(lr);
+}
+
+std::string batch_clip_names(const PreparedData& data, const Batch& b) {
+  std::string out;
+  for (size_t i = 0; i < b.clips.size(); ++i) {
+    out += (out.empty() ? "" : ", ") + data.clips[b.clips[i]].name + "@" + std::to_string(b.starts[i]);
+  }
+  return out;
+}
+
+}  // namespace
+
+double learning_rate(const OptimConfig& o, int64_t step, int64_t total) {
+  if (o.warmup_steps > 0 && step < o.warmup_steps) {
+    return o.lr * static_cast<double>(step + 1) / static_cast<double>(o.warmup_steps);
+  }
+  if (o.lr_schedule == "constant") return o.lr;
+  if (o.lr_schedule == "step") return o.lr * std::pow(o.step_gamma, static_cast<double>(step / o.step_every));
+  const double span = std::max<double>(1.0, static_cast<double>(total - o.warmup_steps));
+  const double progress = std::clamp(static_cast<double>(step - o.warmup_steps) / span, 0.0, 1.0);
+  const double min_lr = o.lr * o.min_lr_ratio;
+  return min_lr + 0.5 * (o.lr - min_lr) * (1.0 + std::cos(M_PI * progress));
+}
+
+std::string git_revision() {
+  const std::string cmd = std::string("git -C '") + AISLIB_SOURCE_ROOT + "' rev-parse HEAD 2>/dev/null";
+  std::string out;
+  if (FILE* p = ::popen(cmd.c_str(), "r")) {
+    char buf[128];
+    while (std::fgets(buf, sizeof(buf), p)) out += buf;
+    ::pclose(p);
+  }
+  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+  if (out.empty()) return "unknown";
+  const std::string dirty_cmd = std::string("git -C '") + AISLIB_SOURCE_ROOT + "' status --porcelain -uno 2>/dev/null";
+  if (FILE* p = ::popen(dirty_cmd.c_str(), "r")) {
+    char buf[8];
+    if (std::fgets(buf, sizeof(buf), p)) out += "-dirty";
+    ::pclose(p);
+  }
+  return out;
+}
+
+void write_run_metadata(const std::string& run_dir, const RunConfig& config) {
+  fs::create_directories(run_dir);
+  const auto resolved = to_json(config);
+  core::write_file_atomic(run_dir + "/config.json", resolved.dump(2) + "\n");
+  auto doc = config::Document::from_string(resolved.dump(), "config.json");
+  core::write_file_atomic(run_dir + "/config.yaml", doc.dump() + "\n");
+  char host[256] = {0};
+  ::gethostname(host, sizeof(host) - 1);
+  nlohmann::json meta = {{"git_revision", git_revision()},
+                         {"seed", config.train.seed},
+                         {"torch_version", fmt::format("{}.{}.{}", TORCH_VERSION_MAJOR, TORCH_VERSION_MINOR,
+                                                       TORCH_VERSION_PATCH)},
+                         {"threads", torch::get_num_threads()},
+                         {"hardware_concurrency", std::thread::hardware_concurrency()},
+                         {"host", host},
+                         {"started", static_cast<int64_t>(std::chrono::duration_cast<std::chrono::seconds>(
+                                                              std::chrono::system_clock::now().time_since_epoch())
+                                                              .count())}};
+  core::write_file_atomic(run_dir + "/meta.json", meta.dump(2) + "\n");
+}
+
+TrainResult train(const RunConfig& config, const PreparedData& data, const TrainerOptions& options) {
+  const auto& tc = config.train;
+  if (options.run_dir.empty()) throw std::invalid_argument("TrainerOptions::run_dir is empty");
+  const std::string dir = options.run_dir;
+  fs::create_directories(dir + "/checkpoints");
+  if (tc.threads > 0) torch::set_num_threads(static_cast<int>(tc.threads));
+
+  torch::manual_seed(tc.seed);
+  auto model = models::build_model(config.model, data.schema);
+  train::PoseLossOptions loss_options(data.schema.pose_dim());
+  loss_options.weighting(tc.loss == "l1" ? train::LossWeighting::kNone : train::LossWeighting::kUncertainty);
+  loss_options.frames(tc.loss_frames == "non_keyposes" ? train::LossFrames::kNonKeyposes : train::LossFrames::kAll);
+  train::PoseLoss loss(loss_options);
+  auto optimizer = make_optimizer(tc.optim, *model, *loss);
+
+  TrainingState st;
+  const std::string last_link = dir + "/last";
+  const std::string metrics_path = dir + "/metrics.jsonl";
+  if (options.resume && fs::exists(last_link)) {
+    const std::string last = (fs::path(dir) / fs::read_symlink(last_link)).string();
+    models::load_weights(last + "/model.ckpt", *model);
+    st = load_state(last + "/state.pt", *optimizer, *loss);
+    truncate_jsonl(metrics_path, st.step);
+    core::log_info("resuming {} from step {}", dir, st.step);
+  } else {
+    if (fs::exists(last_link)) {
+      throw core::Error(core::ErrorClass::kUsage, "run directory '" + dir +
+                                                      "' already holds a run; pass --resume to continue it");
+    }
+    fs::remove(metrics_path);
+  }
+  write_run_metadata(dir, config);
+
+  TrainResult result;
+  result.step = st.step;
+  result.best_val_stl1 = st.best_val;
+  result.best_checkpoint = dir + "/best.ckpt";
+  if (fs::exists(dir + "/done")) {
+    result.finished = true;
+    result.last_checkpoint = last_link;
+    return result;
+  }
+  const auto val = validation_batches(config, data);
+  auto schedule = schedules::make_schedule(config.schedule);
+
+  auto save = [&](const std::string& why) {
+    const std::string rel = step_dir_name(st.step);
+    const std::string path = dir + "/" + rel;
+    fs::create_directories(path);
+    nlohmann::json metadata = {{"step", st.step}, {"run", config.name}, {"reason", why}};
+    models::save_checkpoint(path + "/model.ckpt", *model, config.model, data.schema, &data.normalizer, metadata);
+    core::write_file_atomic(path + "/state.pt", save_state_bytes(*optimizer, *loss, st));
+    core::fsync_path(path);
+    // The previous checkpoint is removed only once `last` points at the new one.
+    std::string previous;
+    if (fs::is_symlink(last_link)) previous = fs::read_symlink(last_link).string();
+    core::replace_symlink(last_link, rel);
+    if (!previous.empty() && previous != rel) fs::remove_all(fs::path(dir) / previous);
+    result.last_checkpoint = path;
+  };
+
+  SignalScope signals;
+  PipelineOptions po;
+  po.batch_size = tc.batch_size;
+  po.window = config.data.window;
+  po.seed = tc.seed;
+  po.workers = tc.workers;
+  po.prefetch = tc.prefetch;
+  po.first_step = st.step;
+  po.last_step = tc.steps;
+  BatchPipeline pipeline(data, schedule, po);
+  core::Progress progress("train " + config.name, tc.steps, "windows", options.quiet);
+  model->train();
+  const auto t0 = std::chrono::steady_clock::now();
+  const double wait0 = pipeline.wait_seconds();
+  int64_t steps_here = 0;
+  double loss_sum = 0;
+  int64_t loss_count = 0;
+  while (st.step < tc.steps) {
+    if (g_signal.load() != 0 || (options.stop_after > 0 && steps_here >= options.stop_after)) {
+      save(g_signal.load() != 0 ? "signal" : "stop_after");
+      result.interrupted = true;
+      core::log_warn("training interrupted at step {}; checkpoint saved in {}", st.step, result.last_checkpoint);
+      break;
+    }
+    Batch batch = pipeline.next();
+    const double lr = learning_rate(tc.optim, st.step, tc.steps);
+    set_lr(*optimizer, lr);
+    // Dropout draws from torch's generator: seed it per step so that a resumed run matches.
+    torch::manual_seed(schedules::derive_seed(tc.seed, static_cast<uint64_t>(st.step) + (1ull << 40)));
+    auto out = model->forward(batch.masked);
+    auto l = loss->forward(out.p_pred, batch.target, batch.masked.valid, batch.masked.keymask);
+    const double lv = l.item<double>();
+    if (!std::isfinite(lv)) {
+      throw core::Error(core::ErrorClass::kData,
+                        fmt::format("non-finite loss ({}) at step {} on clips [{}]; last good checkpoint: {}", lv,
+                                    st.step, batch_clip_names(data, batch),
+                                    result.last_checkpoint.empty() ? "none" : result.last_checkpoint));
+    }
+    optimizer->zero_grad();
+    l.backward();
+    if (tc.optim.grad_clip > 0) torch::nn::utils::clip_grad_norm_(model->parameters(), tc.optim.grad_clip);
+    optimizer->step();
+    ++st.step;
+    ++steps_here;
+    loss_sum += lv;
+    ++loss_count;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wps = elapsed > 0 ? static_cast<double>(steps_here * tc.batch_size) / elapsed : 0;
+    if (st.step % tc.log_every == 0 || st.step == tc.steps) {
+      nlohmann::json rec = {{"step", st.step}, {"loss", loss_sum / loss_count}, {"lr", lr},
+                            {"windows_per_s", wps},
+                            {"data_wait_fraction", elapsed > 0 ? (pipeline.wait_seconds() - wait0) / elapsed : 0}};
+      append_jsonl(metrics_path, rec);
+      if (options.on_log) options.on_log(rec);
+      loss_sum = 0;
+      loss_count = 0;
+    }
+    progress.update(st.step, fmt::format("loss {:.4f} lr {:.2e}", lv, lr), static_cast<double>(steps_here * tc.batch_size));
+    if (st.step % tc.val_every == 0 || st.step == tc.steps) {
+      const double v = validate(*model, val);
+      const bool improved = v < st.best_val;
+      if (improved) {
+        st.best_val = v;
+        st.bad_validations = 0;
+      } else {
+        ++st.bad_validations;
+      }
+      nlohmann::json rec = {{"step", st.step}, {"val_stl1", v}, {"best_val_stl1", st.best_val}};
+      append_jsonl(metrics_path, rec);
+      if (options.on_log) options.on_log(rec);
+      save("validation");
+      if (improved) {
+        models::save_checkpoint(dir + "/best.ckpt", *model, config.model, data.schema, &data.normalizer,
+                                {{"step", st.step}, {"val_stl1", v}, {"run", config.name}});
+      }
+      if (tc.early_stop_patience > 0 && st.bad_validations >= tc.early_stop_patience) {
+        result.stopped_early = true;
+        core::log_info("early stop at step {}: no improvement in {} validations", st.step, st.bad_validations);
+        break;
+      }
+    }
+  }
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  result.step = st.step;
+  result.best_val_stl1 = st.best_val;
+  result.windows_per_second = elapsed > 0 ? static_cast<double>(steps_here * tc.batch_size) / elapsed : 0;
+  result.data_wait_fraction = elapsed > 0 ? (pipeline.wait_seconds() - wait0) / elapsed : 0;
+  if (!result.interrupted) {
+    result.finished = true;
+    progress.finish(fmt::format("best val STL1 {:.4f}", st.best_val));
+    core::write_file_atomic(dir + "/done", std::to_string(st.step) + "\n");
+  }
+  return result;
+}
+
+PreparedData load_training_data(const RunConfig& config) {
+  std::vector<rig::Clip> clips;
+  if (config.data.source == "files") {
+    data::LoadOptions lo;
+    lo.prefer = config.data.prefer;
+    clips = data::load_clips(config.data.paths, lo);
+  } else {
+    clips = generate_training_clips(config.data);
+  }
+  return prepare_data(std::move(clips), config.data.test_fraction, config.data.test_pattern,
+                      config.data.val_fraction, config.data.split_seed, config.data.window);
+}
+
+}  // namespace aislib::train
