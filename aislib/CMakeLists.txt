@@ -7,7 +7,7 @@ target_include_directories(aislib PUBLIC
 target_link_libraries(aislib
   PUBLIC ${TORCH_LIBRARIES} Threads::Threads
   PRIVATE aislib_warnings yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
-target_compile_definitions(aislib PRIVATE AISLIB_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(aislib PRIVATE AISLIB_VERSION="${PROJECT_VERSION}" AISLIB_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")
 set_target_properties(aislib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(AISLIB_SANITIZE)
   target_link_libraries(aislib PUBLIC aislib_warnings)

@@ -234,6 +234,27 @@ std::string Section::choice(const std::string& key, const std::string& fallback,
   return fallback;
 }
 
+std::vector<std::string> Section::strings(const std::string& key,
+                                          const std::vector<std::string>& fallback) {
+  state_->mark(key);
+  const YAML::Node n = state_->get(key);
+  if (absent(n)) return fallback;
+  if (n.IsScalar()) return {n.Scalar()};
+  if (!n.IsSequence()) {
+    state_->issue(key, n, "expected a list of strings, got " + describe(n));
+    return fallback;
+  }
+  std::vector<std::string> out;
+  for (const auto& item : n) {
+    if (!item.IsScalar()) {
+      state_->issue(key, item, "expected a list of strings, got an item that is " + describe(item));
+      return fallback;
+    }
+    out.push_back(item.Scalar());
+  }
+  return out;
+}
+
 Section Section::section(const std::string& key) {
   state_->mark(key);
   auto child = std::make_shared<State>();

@@ -17,37 +17,10 @@ namespace {
 using config::Bounds;
 using config::Section;
 
-std::vector<std::string> string_list(Section& s, const std::string& key, std::vector<std::string> fallback) {
-  // A list of scalars, or a single scalar meaning a one-element list.
-  s.allow(key);
-  if (!s.has(key)) return fallback;
-  std::vector<std::string> out;
-  const std::string text = s.raw(key);
-  try {
-    YAML::Node n = YAML::Load(text);
-    if (n.IsScalar()) return {n.Scalar()};
-    if (!n.IsSequence()) {
-      s.report(key, "expected a list of strings");
-      return fallback;
-    }
-    for (const auto& item : n) {
-      if (!item.IsScalar()) {
-        s.report(key, "expected a list of strings, got a nested value");
-        return fallback;
-      }
-      out.push_back(item.Scalar());
-    }
-  } catch (const YAML::Exception& e) {
-    s.report(key, e.what());
-    return fallback;
-  }
-  return out;
-}
-
 DataConfig read_data(Section s) {
   DataConfig c;
   c.source = s.choice("source", c.source, {"generated", "files"}, "data source");
-  c.paths = string_list(s, "paths", {});
+  c.paths = s.strings("paths", {});
   c.prefer = s.choice("prefer", c.prefer, {"auto", "bvh", "curves"}, "file preference");
   Section g = s.section("generator");
   c.hours = g.number("hours", c.hours, Bounds<double>{0.0, 1000.0, false});
@@ -101,7 +74,7 @@ TrainConfig read_train(Section s) {
 
 EvalConfig read_eval(Section s) {
   EvalConfig c;
-  c.sets = string_list(s, "sets", c.sets);
+  c.sets = s.strings("sets", c.sets);
   for (const auto& set : c.sets) {
     if (set != "algo" && set != "rand" && set != "prod") {
       s.report("sets", "unknown evaluation set '" + set + "' (known: algo, rand, prod)");

@@ -33,6 +33,10 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
                           const std::string& test_pattern, double val_fraction, uint64_t split_seed,
                           int64_t window);
 
+struct DataConfig;
+/// The production-style synthetic clips a data config asks for (data.source = generated).
+std::vector<rig::Clip> generate_training_clips(const DataConfig& config);
+
 /// Frames [start, start+length) of a clip, root-relative to the window's first frame and
 /// normalised: [length, D] float32.
 torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int64_t length);

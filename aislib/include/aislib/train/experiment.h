@@ -1,0 +1,97 @@
+#pragma once
+// Experiments: a base config + a scale + named variants + seeds, expanded into runs, trained
+// (finished runs skipped, interrupted ones resumed), evaluated on the Algo, Rand and Prod sets and
+// summarised in a paper-style table (results/NAME.md and .csv).
+//
+//   experiment:
+//     name: table_a_heads
+//     seeds: [0, 1]
+//     scale: quick                      # chosen with `scale=paper` on the command line
+//     scales: {quick: [train.steps=800], paper: [data.window=224, ...]}
+//     variants: {ais: [model.head.name=ais], direct: [model.head.name=direct]}
+//     baselines: [slerp, spline]        # classical baselines evaluated on the same sets
+//   data: ... model: ... schedule: ... train: ... eval: ...
+
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "aislib/eval/baselines.h"
+#include "aislib/train/config.h"
+#include "aislib/train/pipeline.h"
+
+namespace aislib::train {
+
+struct Variant {
+  std::string name;
+  std::vector<std::string> overrides;
+};
+
+struct ExperimentSpec {
+  std::string name;
+  std::string source;  ///< the YAML file
+  std::string scale;
+  std::vector<uint64_t> seeds = {0};
+  std::vector<Variant> variants;
+  std::vector<std::string> baselines;
+  /// The resolved config of every (variant, seed), in order.
+  std::vector<std::pair<std::string, RunConfig>> runs;  ///< (variant name, config)
+  std::vector<std::string> base_overrides;               ///< scale + command-line overrides
+};
+
+/// Reads an experiment file; `overrides` are "a.b=value" (and "scale=NAME"). Every variant's
+/// config is validated here, so a mistake fails before any training starts.
+ExperimentSpec read_experiment(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// One evaluation set: windows of the test clips with their keyposes.
+struct EvalSet {
+  std::string name;  ///< algo | rand | prod
+  std::vector<Batch> batches;
+  int64_t windows = 0;
+};
+
+/// Algo (DBA), Rand (random r, fixed seed) and Prod (production keys) sets of the test clips.
+/// A set the data cannot give (no production keys) is left out with a warning.
+std::vector<EvalSet> build_eval_sets(const RunConfig& config, const PreparedData& data);
+
+struct SetScore {
+  double stl1 = 0;
+  double npss = 0;
+  double l1 = 0;
+};
+
+/// Mean STL1, plain L1 and NPSS of a predictor over an evaluation set (normalised pose space).
+SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema, const EvalSet& set);
+
+/// A trained checkpoint as a predictor (eval mode, no grad).
+eval::Predictor checkpoint_predictor(const std::string& path);
+
+struct ExperimentOptions {
+  std::string runs_dir = "runs";
+  std::string results_dir = "results";
+  int jobs = 1;
+  /// The `ais` executable that trains runs in parallel processes when jobs > 1 (the CLI passes
+  /// itself); empty: runs train one after another in this process.
+  std::string ais_binary;
+  bool quiet = false;
+  std::function<void(const std::string& run, const nlohmann::json&)> on_log;
+};
+
+struct ExperimentResult {
+  /// row -> set -> scores over seeds
+  std::map<std::string, std::map<std::string, std::vector<SetScore>>> scores;
+  std::vector<std::string> rows;  ///< variants then baselines, in order
+  std::vector<std::string> sets;
+  std::string markdown;
+  std::string csv;
+};
+
+ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOptions& options);
+
+/// The paper-style table (mean ± std over seeds, best per column in bold).
+std::string format_markdown(const ExperimentResult& result, const std::string& title);
+std::string format_csv(const ExperimentResult& result);
+
+}  // namespace aislib::train

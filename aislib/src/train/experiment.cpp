@@ -1,0 +1,425 @@
+#include "aislib/train/experiment.h"
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include <fmt/format.h>
+#include <torch/torch.h>
+
+#include "aislib/core/error.h"
+#include "aislib/core/files.h"
+#include "aislib/core/logging.h"
+#include "aislib/eval/metrics.h"
+#include "aislib/models/checkpoint.h"
+#include "aislib/schedules/registry.h"
+#include "aislib/train/trainer.h"
+
+extern char** environ;
+namespace fs = std::filesystem;
+
+namespace aislib::train {
+namespace {
+
+std::string run_dir_of(const ExperimentOptions& o, const ExperimentSpec& spec, const std::string& variant,
+                       uint64_t seed) {
+  return (fs::path(o.runs_dir) / spec.name / spec.scale / variant / ("seed" + std::to_string(seed))).string();
+}
+
+/// Keyposes of one window for an evaluation set.
+std::vector<int64_t> eval_keys(const schedules::Schedule& schedule, const torch::Tensor& pose,
+                               const rig::Clip& clip, int64_t start, int64_t len, schedules::Rng& rng) {
+  schedules::ScheduleInput input;
+  input.pose = pose;
+  rig::Clip view;
+  if (!clip.production_keys.empty()) {
+    view.pose = pose;
+    view.production_keys = window_production_keys(clip, start, len);
+    input.clip = &view;
+  }
+  return schedule.select(input, rng);
+}
+
+int spawn_and_wait_any(std::vector<pid_t>& running) {
+  int status = 0;
+  const pid_t pid = ::wait(&status);
+  running.erase(std::remove(running.begin(), running.end(), pid), running.end());
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  return 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+}
+
+}  // namespace
+
+ExperimentSpec read_experiment(const std::string& path, const std::vector<std::string>& overrides) {
+  ExperimentSpec spec;
+  spec.source = path;
+  std::vector<std::string> run_overrides;
+  std::string scale_override;
+  for (const auto& o : overrides) {
+    if (o.rfind("scale=", 0) == 0) {
+      scale_override = o.substr(6);
+    } else {
+      run_overrides.push_back(o);
+    }
+  }
+  auto doc = load_document(path);
+  config::Diagnostics diag;
+  auto root = doc.root(diag);
+  auto ex = root.section("experiment");
+  spec.name = ex.string("name", fs::path(path).stem().string());
+  std::vector<std::string> seeds = ex.strings("seeds", {"0"});
+  spec.seeds.clear();
+  for (const auto& s : seeds) {
+    try {
+      spec.seeds.push_back(std::stoull(s));
+    } catch (const std::exception&) {
+      ex.report("seeds", "expected non-negative integers, got '" + s + "'");
+    }
+  }
+  auto scales = ex.section("scales");
+  std::vector<std::string> scale_names = scales.keys();
+  spec.scale = ex.string("scale", scale_names.empty() ? "default" : scale_names.front());
+  if (!scale_override.empty()) spec.scale = scale_override;
+  std::vector<std::string> scale_overrides;
+  for (const auto& name : scale_names) {
+    auto list = scales.strings(name, {});
+    if (name == spec.scale) scale_overrides = list;
+  }
+  if (!scale_names.empty() && std::find(scale_names.begin(), scale_names.end(), spec.scale) == scale_names.end()) {
+    std::string known;
+    for (const auto& n : scale_names) known += (known.empty() ? "" : ", ") + n;
+    ex.report("scale", "unknown scale '" + spec.scale + "' (known: " + known + ")");
+  }
+  scales.finish();
+  auto variants = ex.section("variants");
+  for (const auto& name : variants.keys()) spec.variants.push_back({name, variants.strings(name, {})});
+  variants.finish();
+  if (spec.variants.empty()) spec.variants.push_back({"default", {}});
+  spec.baselines = ex.strings("baselines", {});
+  const auto known_baselines = eval::baseline_names();
+  for (const auto& b : spec.baselines) {
+    if (std::find(known_baselines.begin(), known_baselines.end(), b) == known_baselines.end()) {
+      std::string known;
+      for (const auto& n : known_baselines) known += (known.empty() ? "" : ", ") + n;
+      ex.report("baselines", "unknown baseline '" + b + "' (known: " + known + ")");
+    }
+  }
+  ex.finish();
+  diag.throw_if_any(path);
+
+  spec.base_overrides = scale_overrides;
+  spec.base_overrides.insert(spec.base_overrides.end(), run_overrides.begin(), run_overrides.end());
+  // Every run's config is read (and validated) now; all problems are reported together.
+  std::vector<config::Issue> issues;
+  for (const auto& v : spec.variants) {
+    for (uint64_t seed : spec.seeds) {
+      auto run_doc = load_document(path, spec.base_overrides);
+      try {
+        for (const auto& o : v.overrides) run_doc.set(o);
+        run_doc.set("train.seed=" + std::to_string(seed));
+        run_doc.set("name=" + spec.name + "/" + v.name + "/seed" + std::to_string(seed));
+        spec.runs.emplace_back(v.name, read_run_config(run_doc, {"experiment"}));
+      } catch (const config::ConfigError& e) {
+        for (auto i : e.issues()) {
+          i.message = "variant '" + v.name + "': " + i.message;
+          if (std::none_of(issues.begin(), issues.end(), [&](const config::Issue& x) {
+                return x.path == i.path && x.message == i.message;
+              })) {
+            issues.push_back(i);
+          }
+        }
+      }
+    }
+  }
+  if (!issues.empty()) throw config::ConfigError(path, issues);
+  return spec;
+}
+
+std::vector<EvalSet> build_eval_sets(const RunConfig& config, const PreparedData& data) {
+  bool has_production = false;
+  for (int c : data.test) has_production |= !data.clips[c].production_keys.empty();
+  std::vector<EvalSet> out;
+  for (const auto& name : config.eval.sets) {
+    schedules::ScheduleOptions so = config.schedule;
+    so.augmentation = 0;
+    if (name == "algo") {
+      so.name = "dba";
+    } else if (name == "rand") {
+      so.name = "random";
+      so.ratio = config.eval.rand_ratio;
+    } else {
+      if (!has_production) {
+        core::log_warn("the test clips have no production keys: the prod set is left out");
+        continue;
+      }
+      so.name = "production";
+    }
+    auto schedule = schedules::make_schedule(so);
+    schedules::Rng rng(schedules::derive_seed(config.eval.seed, std::hash<std::string>{}(name) & 0xffff));
+    EvalSet set;
+    set.name = name;
+    std::vector<torch::Tensor> poses;
+    std::vector<std::vector<int64_t>> keys;
+    auto flush = [&] {
+      if (poses.empty()) return;
+      set.batches.push_back(collate(poses, keys));
+      poses.clear();
+      keys.clear();
+    };
+    const int64_t L = config.data.eval_window;
+    for (int clip : data.test) {
+      const auto& c = data.clips[clip];
+      const int64_t n = c.num_frames();
+      for (int64_t s = 0; s == 0 || s + L <= n; s += config.data.eval_stride) {
+        const int64_t len = std::min(L, n - s);
+        if (len < 2) break;
+        auto pose = window_pose(data, clip, s, len);
+        keys.push_back(eval_keys(*schedule, pose, c, s, len, rng));
+        poses.push_back(pose);
+        ++set.windows;
+        if (static_cast<int64_t>(poses.size()) == config.eval.batch_size) flush();
+        if (len < L) break;
+      }
+    }
+    flush();
+    out.push_back(std::move(set));
+  }
+  return out;
+}
+
+SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema, const EvalSet& set) {
+  torch::NoGradGuard no_grad;
+  double stl1 = 0, l1 = 0;
+  int64_t count = 0;
+  eval::NpssAccumulator npss;
+  for (const auto& b : set.batches) {
+    auto pred = predictor(b.masked, schema);
+    stl1 += eval::stl1(pred, b.target, b.masked.keymask, b.masked.lengths).sum().item<double>();
+    l1 += eval::l1(pred, b.target, b.masked.lengths).sum().item<double>();
+    npss.add(eval::npss_parts(pred, b.target, b.masked.lengths));
+    count += b.target.size(0);
+  }
+  SetScore s;
+  s.stl1 = count ? stl1 / static_cast<double>(count) : NAN;
+  s.l1 = count ? l1 / static_cast<double>(count) : NAN;
+  s.npss = npss.value();
+  return s;
+}
+
+eval::Predictor checkpoint_predictor(const std::string& path) {
+  auto ck = std::make_shared<models::Checkpoint>(models::load_checkpoint(path));
+  ck->model->eval();
+  return [ck](const rig::MaskedBatch& batch, const rig::RigSchema&) {
+    torch::NoGradGuard no_grad;
+    return ck->model->forward(batch).p_pred;
+  };
+}
+
+ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOptions& options) {
+  ExperimentResult result;
+  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int jobs = std::max(1, options.jobs);
+
+  // 1. Train what is not done yet.
+  std::vector<std::pair<std::string, std::string>> todo;  // (run dir, name)
+  for (const auto& [variant, cfg] : spec.runs) {
+    const std::string dir = run_dir_of(options, spec, variant, cfg.train.seed);
+    if (fs::exists(dir + "/done")) {
+      core::log_info("{}: done, skipped", cfg.name);
+      continue;
+    }
+    todo.emplace_back(dir, cfg.name);
+  }
+  if (jobs > 1 && !options.ais_binary.empty() && todo.size() > 1) {
+    // Independent runs in parallel processes, the cores split between them.
+    std::vector<pid_t> running;
+    int failures = 0;
+    for (const auto& [variant, cfg] : spec.runs) {
+      const std::string dir = run_dir_of(options, spec, variant, cfg.train.seed);
+      if (fs::exists(dir + "/done")) continue;
+      auto child_cfg = cfg;
+      child_cfg.train.threads = std::max(1, hw / jobs);
+      fs::create_directories(dir);
+      const std::string cfg_path = dir + "/config.yaml";
+      core::write_file_atomic(cfg_path, config::Document::from_string(to_json(child_cfg).dump()).dump() + "\n");
+      while (static_cast<int>(running.size()) >= jobs) failures += spawn_and_wait_any(running) != 0;
+      std::vector<std::string> args = {options.ais_binary, "train", "--config", cfg_path, "--run-dir", dir,
+                                       "--resume", "--quiet"};
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      pid_t pid = 0;
+      if (posix_spawn(&pid, options.ais_binary.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+        throw core::Error(core::ErrorClass::kGeneric, "cannot start '" + options.ais_binary + "'");
+      }
+      core::log_info("{}: training in process {}", cfg.name, pid);
+      running.push_back(pid);
+    }
+    while (!running.empty()) failures += spawn_and_wait_any(running) != 0;
+    if (failures > 0) throw core::Error(core::ErrorClass::kGeneric, fmt::format("{} training run(s) failed", failures));
+  }
+
+  // Data is prepared once per distinct data section.
+  std::map<std::string, std::shared_ptr<PreparedData>> data_cache;
+  std::map<std::string, std::vector<EvalSet>> set_cache;
+  auto data_for = [&](const RunConfig& cfg) {
+    const std::string key = to_json(cfg).at("data").dump();
+    auto& slot = data_cache[key];
+    if (!slot) slot = std::make_shared<PreparedData>(load_training_data(cfg));
+    return slot;
+  };
+  auto sets_for = [&](const RunConfig& cfg, const PreparedData& data) -> const std::vector<EvalSet>& {
+    const auto j = to_json(cfg);
+    const std::string key = j.at("data").dump() + j.at("eval").dump() + j.at("schedule").at("dba").dump();
+    auto it = set_cache.find(key);
+    if (it == set_cache.end()) it = set_cache.emplace(key, build_eval_sets(cfg, data)).first;
+    return it->second;
+  };
+
+  for (const auto& [variant, cfg] : spec.runs) {
+    const std::string dir = run_dir_of(options, spec, variant, cfg.train.seed);
+    auto data = data_for(cfg);
+    if (!fs::exists(dir + "/done")) {
+      TrainerOptions to;
+      to.run_dir = dir;
+      to.resume = true;
+      to.quiet = options.quiet;
+      if (options.on_log) {
+        const std::string name = cfg.name;
+        to.on_log = [&options, name](const nlohmann::json& j) { options.on_log(name, j); };
+      }
+      auto tr = train(cfg, *data, to);
+      if (tr.interrupted) throw core::Error(core::ErrorClass::kGeneric, cfg.name + " was interrupted");
+    }
+    // 2. Evaluate (cached in the run directory).
+    const std::string eval_path = dir + "/eval.json";
+    nlohmann::json ev;
+    if (fs::exists(eval_path)) ev = nlohmann::json::parse(core::read_text_file(eval_path));
+    const auto& sets = sets_for(cfg, *data);
+    bool changed = false;
+    eval::Predictor predictor;
+    for (const auto& set : sets) {
+      if (!ev.contains(set.name)) {
+        if (!predictor) predictor = checkpoint_predictor(dir + "/best.ckpt");
+        const auto s = evaluate(predictor, data->schema, set);
+        ev[set.name] = {{"stl1", s.stl1}, {"npss", s.npss}, {"l1", s.l1}, {"windows", set.windows}};
+        changed = true;
+      }
+      result.scores[variant][set.name].push_back(
+          {ev[set.name]["stl1"].get<double>(), ev[set.name]["npss"].get<double>(), ev[set.name]["l1"].get<double>()});
+    }
+    if (changed) core::write_file_atomic(eval_path, ev.dump(2) + "\n");
+    if (std::find(result.rows.begin(), result.rows.end(), variant) == result.rows.end()) result.rows.push_back(variant);
+    for (const auto& set : sets) {
+      if (std::find(result.sets.begin(), result.sets.end(), set.name) == result.sets.end()) result.sets.push_back(set.name);
+    }
+  }
+  // 3. Classical baselines on the first run's sets.
+  if (!spec.runs.empty()) {
+    const auto& cfg = spec.runs.front().second;
+    auto data = data_for(cfg);
+    const auto& sets = sets_for(cfg, *data);
+    for (const auto& b : spec.baselines) {
+      auto predictor = eval::make_baseline(b);
+      for (const auto& set : sets) result.scores[b][set.name].push_back(evaluate(predictor, data->schema, set));
+      result.rows.push_back(b);
+    }
+  }
+  result.markdown = format_markdown(result, spec.name + " (" + spec.scale + ")");
+  result.csv = format_csv(result);
+  fs::create_directories(options.results_dir);
+  const std::string base = (fs::path(options.results_dir) / spec.name).string();
+  core::write_file_atomic(base + ".md", result.markdown);
+  core::write_file_atomic(base + ".csv", result.csv);
+  return result;
+}
+
+namespace {
+std::pair<double, double> mean_std(const std::vector<double>& v) {
+  if (v.empty()) return {NAN, NAN};
+  double m = 0;
+  for (double x : v) m += x;
+  m /= static_cast<double>(v.size());
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return {m, v.size() > 1 ? std::sqrt(s / static_cast<double>(v.size() - 1)) : 0.0};
+}
+std::vector<double> column(const std::vector<SetScore>& scores, bool npss) {
+  std::vector<double> out;
+  for (const auto& s : scores) out.push_back(npss ? s.npss : s.stl1);
+  return out;
+}
+std::string pretty_set(const std::string& s) {
+  if (s == "algo") return "Algo.";
+  if (s == "rand") return "Rand.";
+  if (s == "prod") return "Prod.";
+  return s;
+}
+}  // namespace
+
+std::string format_markdown(const ExperimentResult& r, const std::string& title) {
+  std::string out = "### " + title + "\n\n| Model |";
+  std::string rule = "|---|";
+  for (const auto& s : r.sets) {
+    out += " " + pretty_set(s) + " STL1 ↓ | " + pretty_set(s) + " NPSS ↓ |";
+    rule += "---|---|";
+  }
+  out += "\n" + rule + "\n";
+  // Best (lowest mean) per column.
+  std::map<std::string, double> best;
+  for (const auto& row : r.rows) {
+    for (const auto& s : r.sets) {
+      for (bool npss : {false, true}) {
+        auto it = r.scores.find(row);
+        if (it == r.scores.end() || !it->second.count(s)) continue;
+        const double m = mean_std(column(it->second.at(s), npss)).first;
+        const std::string key = s + (npss ? "/npss" : "/stl1");
+        if (!best.count(key) || m < best[key]) best[key] = m;
+      }
+    }
+  }
+  for (const auto& row : r.rows) {
+    out += "| " + row + " |";
+    for (const auto& s : r.sets) {
+      for (bool npss : {false, true}) {
+        auto it = r.scores.find(row);
+        if (it == r.scores.end() || !it->second.count(s)) {
+          out += " – |";
+          continue;
+        }
+        const auto values = column(it->second.at(s), npss);
+        const auto [m, sd] = mean_std(values);
+        std::string cell = values.size() > 1 ? fmt::format("{:.3f} ± {:.3f}", m, sd) : fmt::format("{:.3f}", m);
+        if (m == best[s + (npss ? "/npss" : "/stl1")]) cell = "**" + cell + "**";
+        out += " " + cell + " |";
+      }
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+std::string format_csv(const ExperimentResult& r) {
+  std::string out = "model,set,metric,mean,std,seeds\n";
+  for (const auto& row : r.rows) {
+    for (const auto& s : r.sets) {
+      auto it = r.scores.find(row);
+      if (it == r.scores.end() || !it->second.count(s)) continue;
+      for (bool npss : {false, true}) {
+        const auto values = column(it->second.at(s), npss);
+        const auto [m, sd] = mean_std(values);
+        out += fmt::format("{},{},{},{:.6f},{:.6f},{}\n", row, s, npss ? "npss" : "stl1", m, sd, values.size());
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace aislib::train
