@@ -6,6 +6,8 @@ target_link_libraries(aislib_tests PRIVATE aislib::aislib aislib_warnings Catch2
 target_compile_definitions(aislib_tests PRIVATE
   AISLIB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   AISLIB_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-  AISLIB_PYTHON="${Python_EXECUTABLE}")
+  AISLIB_PYTHON="${Python_EXECUTABLE}"
+  AIS_BINARY="$<TARGET_FILE:ais>")
+add_dependencies(aislib_tests ais)
 catch_discover_tests(aislib_tests
   PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1;AISLIB_LOG=warn")

@@ -4,5 +4,6 @@ namespace ais {
 void register_commands(CLI::App& app) {
   register_inspect(app);
   register_model(app);
+  register_train(app);
 }
 }  // namespace ais

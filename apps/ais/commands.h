@@ -6,4 +6,5 @@ namespace ais {
 void register_commands(CLI::App& app);
 void register_inspect(CLI::App& app);
 void register_model(CLI::App& app);
+void register_train(CLI::App& app);
 }  // namespace ais

@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const CLI::RuntimeError& e) {
+    return e.get_exit_code();
   } catch (const aislib::core::Error& e) {
     std::cerr << "error: " << e.what() << "\n";
     return static_cast<int>(e.error_class());

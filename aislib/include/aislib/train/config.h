@@ -22,7 +22,7 @@ struct DataConfig {
   double hours = 0.25;        ///< amount of animation to generate
   int64_t pose_dim = 64;      ///< approximate D of the generated rig
   uint64_t generator_seed = 1;
-  std::string style = "default";
+  std::string style = "studio";  ///< a generator style preset (data::SyntheticStyle::preset_names())
   // Windows and split.
   int64_t window = 64;         ///< training window length in frames (paper: 224)
   int64_t eval_window = 64;    ///< evaluation window length

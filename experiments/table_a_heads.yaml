@@ -1,0 +1,26 @@
+# Table (a) of the paper: the eight prediction heads, each with the Bi-LSTM encoder, trained on the
+# DBA schedule with augmentation level 2, evaluated on the Algo, Rand and Prod sets.
+#   ais run experiments/table_a_heads.yaml scale=quick            # generated data, ~25 min on 2 cores
+#   ais run experiments/table_a_heads.yaml scale=paper --jobs 4   # the paper's protocol
+#   ais run experiments/table_a_heads.yaml scale=quick train.steps=300   # any key can be overridden
+defaults: base.yaml
+experiment:
+  name: table_a_heads
+  seeds: [0]
+  scale: quick
+  scales:
+    quick: []
+    paper: [data.generator.hours=8.5, data.generator.pose_dim=596, data.window=224, data.eval_window=224,
+            data.eval_stride=224, model.encoder.bilstm.hidden=256, model.head.mlp.width=256,
+            train.steps=100000, train.val_every=2000, train.optim.lr=0.001, train.workers=4]
+  variants:
+    direct: [model.head.name=direct]
+    slerp_offset: [model.head.name=slerp_offset]
+    linear6d_offset: [model.head.name=linear6d_offset]
+    previous_offset: [model.head.name=previous_offset]
+    interp_only: [model.head.name=interp_only]
+    interp_offset: [model.head.name=interp_offset]
+    fixed_gate: [model.head.name=fixed_gate]
+    ais: [model.head.name=ais]
+  baselines: [slerp, spline]
+schedule: {name: dba, augmentation: 2}

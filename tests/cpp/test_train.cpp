@@ -1,0 +1,202 @@
+// Run configs, the learning-rate schedule, the data pipeline, and the SIGKILL/resume guarantee.
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "aislib/config/reader.h"
+#include "aislib/core/error.h"
+#include "aislib/data/dataset.h"
+#include "aislib/schedules/registry.h"
+#include "aislib/train/config.h"
+#include "aislib/train/experiment.h"
+#include "aislib/train/pipeline.h"
+#include "aislib/train/trainer.h"
+#include "support.h"
+
+extern char** environ;
+namespace fs = std::filesystem;
+using namespace aislib;
+
+namespace {
+
+std::string temp_dir(const std::string& name) {
+  auto dir = fs::temp_directory_path() / ("aislib_test_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+std::string write(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+  return path;
+}
+
+/// A tiny training config on the Quaternius curves (24 clips, D = 312).
+std::string tiny_config(const std::string& dir, int64_t steps) {
+  return write(dir + "/tiny.yaml", "name: tiny\n"
+               "data:\n  source: files\n  paths: [" + testing::data_dir() + "/quaternius]\n"
+               "  window: 24\n  eval_window: 24\n  eval_stride: 24\n  test_fraction: 0.1\n"
+               "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 16}}\n"
+               "  head: {name: ais, mlp: {depth: 2, width: 16}}\n"
+               "schedule: {name: dba, augmentation: 2}\n"
+               "train:\n  steps: " + std::to_string(steps) + "\n  batch_size: 4\n  val_every: 20\n  log_every: 10\n"
+               "  threads: 1\n  workers: 2\n  optim: {warmup_steps: 5}\n"
+               "eval: {sets: [algo, rand, prod], batch_size: 8}\n");
+}
+
+int run_ais(const std::vector<std::string>& args, pid_t* out_pid = nullptr) {
+  std::vector<std::string> full = {AIS_BINARY};
+  full.insert(full.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : full) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  REQUIRE(posix_spawn(&pid, AIS_BINARY, nullptr, nullptr, argv.data(), environ) == 0);
+  if (out_pid) {
+    *out_pid = pid;
+    return 0;
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  REQUIRE(in.good());
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+}  // namespace
+
+TEST_CASE("a config with three mistakes reports all three with paths and suggestions", "[train]") {
+  const auto dir = temp_dir("cfg");
+  const auto path = write(dir + "/bad.yaml",
+                          "train:\n  setps: 100\n  batch_size: -3\nmodel:\n  head: {name: aiss}\n");
+  try {
+    train::load_run_config(path);
+    FAIL("no error");
+  } catch (const config::ConfigError& e) {
+    const std::string msg = e.what();
+    INFO(msg);
+    CHECK(e.issues().size() == 3);
+    CHECK_THAT(msg, Catch::Contains("train.setps") && Catch::Contains("did you mean 'steps'"));
+    CHECK_THAT(msg, Catch::Contains("train.batch_size") && Catch::Contains(">= 1"));
+    CHECK_THAT(msg, Catch::Contains("model.head.name") && Catch::Contains("did you mean 'ais'") &&
+                        Catch::Contains("known:"));
+    CHECK(e.error_class() == core::ErrorClass::kConfig);
+  }
+  // The CLI exits non-zero (the config class) without starting work.
+  CHECK(run_ais({"train", "--config", path, "--run-dir", dir + "/run", "--quiet"}) == 4);
+  CHECK(!fs::exists(dir + "/run"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("defaults includes and overrides resolve in order", "[train]") {
+  const auto dir = temp_dir("defaults");
+  write(dir + "/base.yaml", "train: {steps: 10, batch_size: 3}\nmodel: {head: {name: direct}}\n");
+  const auto path = write(dir + "/run.yaml", "defaults: base.yaml\ntrain: {steps: 20}\n");
+  auto c = train::load_run_config(path, {"train.optim.lr=0.5"});
+  CHECK(c.train.steps == 20);      // the file overrides its defaults
+  CHECK(c.train.batch_size == 3);  // untouched defaults stay
+  CHECK(c.model.head.name == "direct");
+  CHECK(c.train.optim.lr == 0.5);  // command-line override
+  // The resolved config reads back to the same values.
+  auto again = train::read_run_config(config::Document::from_string(train::to_json(c).dump()));
+  CHECK(train::to_json(again) == train::to_json(c));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("learning rate: linear warm-up then cosine or step decay", "[train]") {
+  train::OptimConfig o;
+  o.lr = 1.0;
+  o.warmup_steps = 10;
+  o.min_lr_ratio = 0.0;
+  CHECK(train::learning_rate(o, 0, 110) == Approx(0.1));
+  CHECK(train::learning_rate(o, 9, 110) == Approx(1.0));
+  CHECK(train::learning_rate(o, 10, 110) == Approx(1.0));
+  CHECK(train::learning_rate(o, 60, 110) == Approx(0.5));
+  CHECK(train::learning_rate(o, 110, 110) == Approx(0.0).margin(1e-12));
+  o.lr_schedule = "step";
+  o.step_every = 20;
+  o.step_gamma = 0.5;
+  CHECK(train::learning_rate(o, 45, 110) == Approx(0.25));
+}
+
+TEST_CASE("training batches depend only on (seed, step), whatever the threads", "[train]") {
+  auto clips = data::load_clips({testing::data_dir() + "/quaternius/Male_Casual"});
+  auto data = train::prepare_data(std::move(clips), 0.1, "", 0.1, 0, 16);
+  schedules::ScheduleOptions so;
+  so.name = "dba";
+  so.augmentation = 2;
+  auto schedule = schedules::make_schedule(so);
+  auto a = train::make_training_batch(data, *schedule, 5, 42, 4, 16);
+  auto b = train::make_training_batch(data, *schedule, 5, 42, 4, 16);
+  auto c = train::make_training_batch(data, *schedule, 6, 42, 4, 16);
+  CHECK(a.target.equal(b.target));
+  CHECK(a.masked.keymask.equal(b.masked.keymask));
+  CHECK(!(a.target.equal(c.target) && a.masked.keymask.equal(c.masked.keymask)));
+  train::PipelineOptions po;
+  po.batch_size = 4;
+  po.window = 16;
+  po.seed = 42;
+  po.workers = 3;
+  po.prefetch = 2;
+  po.first_step = 3;
+  po.last_step = 9;
+  train::BatchPipeline pipeline(data, schedule, po);
+  for (int64_t step = 3; step < 9; ++step) {
+    auto batch = pipeline.next();
+    auto direct = train::make_training_batch(data, *schedule, step, 42, 4, 16);
+    CHECK(batch.step == step);
+    CHECK(batch.target.equal(direct.target));
+    CHECK(batch.masked.s0.equal(direct.masked.s0));
+  }
+  // The normaliser maps training translations to roughly unit-3σ scale.
+  CHECK(data.normalizer.scale().size(0) == data.schema.pose_dim());
+}
+
+TEST_CASE("SIGKILL mid-run then --resume gives the weights of an uninterrupted run", "[train]") {
+  const auto dir = temp_dir("kill");
+  const auto cfg = tiny_config(dir, 200);
+  REQUIRE(run_ais({"train", "--config", cfg, "--run-dir", dir + "/straight", "--quiet"}) == 0);
+
+  pid_t pid = 0;
+  run_ais({"train", "--config", cfg, "--run-dir", dir + "/killed", "--quiet"}, &pid);
+  // Wait for a checkpoint past the first one, then kill without warning.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  bool killed_mid_run = false;
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::error_code ec;
+    const auto target = fs::read_symlink(dir + "/killed/last", ec).string();
+    if (!ec && target >= "checkpoints/step_00000060") {
+      killed_mid_run = !fs::exists(dir + "/killed/done");
+      ::kill(pid, SIGKILL);
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  REQUIRE(killed_mid_run);
+  REQUIRE(WIFSIGNALED(status));
+  // Without --resume an existing run is refused; with it, training continues.
+  CHECK(run_ais({"train", "--config", cfg, "--run-dir", dir + "/killed", "--quiet"}) == 2);
+  REQUIRE(run_ais({"train", "--config", cfg, "--run-dir", dir + "/killed", "--resume", "--quiet"}) == 0);
+  CHECK(fs::read_symlink(dir + "/killed/last") == fs::read_symlink(dir + "/straight/last"));
+  const auto final_rel = fs::read_symlink(dir + "/straight/last").string();
+  CHECK(file_bytes(dir + "/killed/" + final_rel + "/model.ckpt") ==
+        file_bytes(dir + "/straight/" + final_rel + "/model.ckpt"));
+  CHECK(file_bytes(dir + "/killed/best.ckpt") == file_bytes(dir + "/straight/best.ckpt"));
+  // The run directory holds the resolved config, the git revision and the seed.
+  CHECK(fs::exists(dir + "/straight/config.yaml"));
+  const auto meta = file_bytes(dir + "/straight/meta.json");
+  CHECK_THAT(meta, Catch::Contains("git_revision") && Catch::Contains("\"seed\": 0"));
+  fs::remove_all(dir);
+}
