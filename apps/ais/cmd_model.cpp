@@ -32,14 +32,16 @@ void run_summary(const SummaryArgs& args) {
   namespace models = aislib::models;
   if (!args.checkpoint.empty()) {
     auto ck = models::load_checkpoint(args.checkpoint);
-    std::cout << "checkpoint: " << args.checkpoint << "\n" << describe_rig(ck.schema) << "\n"
+    std::cout << "checkpoint: " << args.checkpoint << "\n"
+              << describe_rig(ck.schema) << "\n"
               << models::summarize(*ck.model);
     return;
   }
   const auto config = models::load_model_config(args.config, args.overrides);
   const auto schema = models::schema_from_config(config.rig);
   auto model = models::build_model(config, schema);
-  std::cout << "config: " << args.config << "\n" << describe_rig(schema) << "\n"
+  std::cout << "config: " << args.config << "\n"
+            << describe_rig(schema) << "\n"
             << models::summarize(*model);
 }
 

@@ -53,15 +53,17 @@ RigConfig read_rig(Section s) {
   c.schema_file = s.string("schema", c.schema_file);
   if (!c.schema_file.empty() && !s.base_dir().empty() &&
       std::filesystem::path(c.schema_file).is_relative()) {
-    c.schema_file = (std::filesystem::path(s.base_dir()) / c.schema_file).lexically_normal().string();
+    c.schema_file =
+        (std::filesystem::path(s.base_dir()) / c.schema_file).lexically_normal().string();
   }
   c.rotations = s.integer("rotations", 0, Bounds<int64_t>::at_least(0));
   c.translations = s.integer("translations", 0, Bounds<int64_t>::at_least(0));
   c.scales = s.integer("scales", 0, Bounds<int64_t>::at_least(0));
   c.scalars = s.integer("scalars", 0, Bounds<int64_t>::at_least(0));
   if (!c.schema_file.empty() && c.synthetic_pose_dim() > 0) {
-    s.report("schema", "give either a schema file or a synthetic layout (rotations, "
-                       "translations, scales, scalars), not both");
+    s.report("schema",
+             "give either a schema file or a synthetic layout (rotations, "
+             "translations, scales, scalars), not both");
   }
   s.finish();
   return c;

@@ -146,9 +146,14 @@ struct Section::State {
   YAML::Node get(const std::string& key) const {
     if (!node.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
     const YAML::Node& cnode = node;  // the const operator[] never inserts
-    return cnode[key];
+    YAML::Node value = cnode[key];
+    // An absent key gives an invalid ("zombie") node whose type queries throw.
+    if (!value.IsDefined()) return YAML::Node(YAML::NodeType::Undefined);
+    return value;
   }
-  std::string path_of(const std::string& key) const { return path.empty() ? key : path + "." + key; }
+  std::string path_of(const std::string& key) const {
+    return path.empty() ? key : path + "." + key;
+  }
   void issue(const std::string& key, const YAML::Node& at, const std::string& message) {
     diag->add({path_of(key), at ? line_of(at) : line_of(node), message});
   }
@@ -324,8 +329,8 @@ void Document::set(const std::string& assignment) {
   std::vector<std::string> parts;
   std::stringstream ss(path);
   for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
-  if (parts.empty() || std::any_of(parts.begin(), parts.end(),
-                                   [](const std::string& p) { return p.empty(); })) {
+  if (parts.empty() ||
+      std::any_of(parts.begin(), parts.end(), [](const std::string& p) { return p.empty(); })) {
     fail("empty key in '" + path + "'");
   }
   YAML::Node value;

@@ -1,7 +1,7 @@
 #include "aislib/models/checkpoint.h"
 
-#include <fcntl.h>
 #include <ATen/CPUGeneratorImpl.h>
+#include <fcntl.h>
 #include <torch/types.h>
 #include <unistd.h>
 
@@ -26,9 +26,9 @@ constexpr size_t kAlign = 64;
 
 const std::vector<std::pair<std::string, torch::ScalarType>>& dtype_table() {
   static const std::vector<std::pair<std::string, torch::ScalarType>> table = {
-      {"float32", torch::kFloat32}, {"float64", torch::kFloat64}, {"float16", torch::kFloat16},
-      {"bfloat16", torch::kBFloat16}, {"int64", torch::kInt64},   {"int32", torch::kInt32},
-      {"int16", torch::kInt16},     {"int8", torch::kInt8},       {"uint8", torch::kUInt8},
+      {"float32", torch::kFloat32},   {"float64", torch::kFloat64}, {"float16", torch::kFloat16},
+      {"bfloat16", torch::kBFloat16}, {"int64", torch::kInt64},     {"int32", torch::kInt32},
+      {"int16", torch::kInt16},       {"int8", torch::kInt8},       {"uint8", torch::kUInt8},
       {"bool", torch::kBool}};
   return table;
 }
@@ -184,8 +184,8 @@ std::vector<TableEntry> tensor_table(const Parsed& p, const std::string& path) {
       e.name = t.at("name").get<std::string>();
       const auto dtype = dtype_from_name(t.at("dtype").get<std::string>());
       if (!dtype) {
-        throw CheckpointError("checkpoint " + path + ": tensor '" + e.name + "' has unknown dtype " +
-                              t.at("dtype").get<std::string>());
+        throw CheckpointError("checkpoint " + path + ": tensor '" + e.name +
+                              "' has unknown dtype " + t.at("dtype").get<std::string>());
       }
       e.dtype = *dtype;
       e.shape = t.at("shape").get<std::vector<int64_t>>();
@@ -284,8 +284,8 @@ void save_checkpoint(const std::string& path, const ModelImpl& model,
       if (i >= mine.size() || i >= theirs.size() || mine[i].first != theirs[i].first ||
           mine[i].second.sizes() != theirs[i].second.sizes()) {
         const std::string which = i < mine.size() ? mine[i].first : theirs[i].first;
-        throw CheckpointError("cannot save " + path + ": the model does not match its config (at '" +
-                              which + "')");
+        throw CheckpointError("cannot save " + path +
+                              ": the model does not match its config (at '" + which + "')");
       }
     }
   }

@@ -21,7 +21,7 @@ torch::Tensor elu(const torch::Tensor& x) { return torch::elu(x); }
 // A table, not an if/else chain: the names listed to users are exactly the ones accepted.
 const std::vector<std::pair<std::string, Activation>>& activation_table() {
   static const std::vector<std::pair<std::string, Activation>> table = {
-      {"relu", relu}, {"gelu", gelu}, {"leaky_relu", leaky_relu},
+      {"relu", relu}, {"gelu", gelu},  {"leaky_relu", leaky_relu},
       {"silu", silu}, {"tanh", tanh_}, {"elu", elu}};
   return table;
 }

@@ -48,8 +48,8 @@ ModelOutput ModelImpl::forward(const rig::MaskedBatch& batch) {
   auto h = encoder->forward(batch.s0, batch.lengths);
   ModelOutput out = head->forward(h, batch);
   if (out.p_pred.size(-1) != d) {
-    throw std::invalid_argument(fmt::format("the head predicts D = {} but the batch has D = {}",
-                                            out.p_pred.size(-1), d));
+    throw std::invalid_argument(
+        fmt::format("the head predicts D = {} but the batch has D = {}", out.p_pred.size(-1), d));
   }
   if (options.enforce_keyposes()) {
     // At a keypose l(t) = t, so p_prev holds the input keypose itself.

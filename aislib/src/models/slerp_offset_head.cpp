@@ -24,7 +24,7 @@ torch::Tensor slerp_keyposes(const torch::Tensor& p_prev, const torch::Tensor& p
   auto q0 = geometry::sixd_to_quat(blocks(p_prev));
   auto q1 = geometry::sixd_to_quat(blocks(p_next));
   auto q = geometry::quat_slerp(q0, q1, w.unsqueeze(-1).unsqueeze(-1));  // t [B, N, 1, 1]
-  auto sixd = geometry::quat_to_sixd(q).flatten(-2);                    // [B, N, 6R]
+  auto sixd = geometry::quat_to_sixd(q).flatten(-2);                     // [B, N, 6R]
   return out.index_copy(-1, index, sixd.to(out.scalar_type()));
 }
 

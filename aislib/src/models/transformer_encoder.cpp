@@ -8,8 +8,8 @@
 namespace aislib::models {
 
 torch::Tensor sinusoidal_positions(int64_t n, int64_t width, torch::TensorOptions options) {
-  auto t = torch::arange(n, options.dtype(torch::kFloat64)).unsqueeze(1);          // [n, 1]
-  auto i2 = torch::arange(0, width, 2, options.dtype(torch::kFloat64));            // [width/2]
+  auto t = torch::arange(n, options.dtype(torch::kFloat64)).unsqueeze(1);  // [n, 1]
+  auto i2 = torch::arange(0, width, 2, options.dtype(torch::kFloat64));    // [width/2]
   auto angle = t * torch::exp(i2 * (-std::log(10000.0) / static_cast<double>(width)));
   auto pe = torch::stack({torch::sin(angle), torch::cos(angle)}, 2).reshape({n, width});
   return pe.to(options.has_dtype() ? c10::typeMetaToScalarType(options.dtype()) : torch::kFloat32);
@@ -26,8 +26,8 @@ TransformerEncoderImpl::TransformerEncoderImpl(const TransformerEncoderOptions& 
   }
   input_ = register_module("input", torch::nn::Linear(options.input_dim(), options.width()));
   if (options.positions() == PositionEncoding::kLearned) {
-    position_table_ = register_module(
-        "positions", torch::nn::Embedding(options.max_length(), options.width()));
+    position_table_ =
+        register_module("positions", torch::nn::Embedding(options.max_length(), options.width()));
   }
   layers_ = register_module("layers", torch::nn::ModuleList());
   for (int64_t i = 0; i < options.layers(); ++i) {
@@ -47,8 +47,9 @@ torch::Tensor TransformerEncoderImpl::forward(const torch::Tensor& s0,
                                 c10::str(s0.sizes()));
   }
   const int64_t n = s0.size(1);
-  auto valid = torch::arange(n, lengths.options().dtype(torch::kLong).device(s0.device()))
-                   .unsqueeze(0) < lengths.to(s0.device()).unsqueeze(1);  // [B, N]
+  auto valid =
+      torch::arange(n, lengths.options().dtype(torch::kLong).device(s0.device())).unsqueeze(0) <
+      lengths.to(s0.device()).unsqueeze(1);  // [B, N]
   torch::Tensor x = input_->forward(s0);
   if (options.positions() == PositionEncoding::kLearned) {
     if (n > options.max_length()) {

@@ -15,13 +15,20 @@ void check_inputs(const torch::Tensor& pred, const torch::Tensor& gt,
   if (frame_mask.dim() != 2 || frame_mask.size(0) != pred.size(0) ||
       frame_mask.size(1) != pred.size(1)) {
     throw std::invalid_argument("loss: frame mask must be [B, N] = [" +
-                                std::to_string(pred.size(0)) + ", " +
-                                std::to_string(pred.size(1)) + "], got " +
-                                c10::str(frame_mask.sizes()));
+                                std::to_string(pred.size(0)) + ", " + std::to_string(pred.size(1)) +
+                                "], got " + c10::str(frame_mask.sizes()));
   }
 }
 
-// Mean of per_frame [B, N] over the mask; where() keeps NaN on padding out of the sum.
+// |pred - gt|, 0 outside the counted frames. Masking before any arithmetic keeps NaN on padding
+// out of the gradients too (0 * NaN would poison sigma's gradient).
+torch::Tensor masked_abs_error(const torch::Tensor& pred, const torch::Tensor& gt,
+                               const torch::Tensor& frame_mask) {
+  auto diff = pred - gt;
+  return torch::where(frame_mask.unsqueeze(-1), diff, torch::zeros_like(diff)).abs();
+}
+
+// Mean of per_frame [B, N] over the counted frames (0 when there are none).
 torch::Tensor masked_mean(const torch::Tensor& per_frame, const torch::Tensor& frame_mask) {
   auto total = torch::where(frame_mask, per_frame, torch::zeros_like(per_frame)).sum();
   return total / frame_mask.sum().clamp_min(1).to(per_frame.scalar_type());
@@ -43,15 +50,17 @@ torch::Tensor uncertainty_l1(const torch::Tensor& pred, const torch::Tensor& gt,
     throw std::invalid_argument("loss: sigma must be [D] = [" + std::to_string(pred.size(2)) +
                                 "], got " + c10::str(sigma.sizes()));
   }
+  const auto mask = frame_mask.to(torch::kBool);
   auto s2 = sigma * sigma;
-  auto per_frame = ((pred - gt).abs() / (2 * s2) + torch::log1p(s2)).sum(-1);  // [B, N]
-  return masked_mean(per_frame, frame_mask.to(torch::kBool));
+  auto per_frame = (masked_abs_error(pred, gt, mask) / (2 * s2) + torch::log1p(s2)).sum(-1);
+  return masked_mean(per_frame, mask);
 }
 
 torch::Tensor frame_l1(const torch::Tensor& pred, const torch::Tensor& gt,
                        const torch::Tensor& frame_mask) {
   check_inputs(pred, gt, frame_mask);
-  return masked_mean((pred - gt).abs().sum(-1), frame_mask.to(torch::kBool));
+  const auto mask = frame_mask.to(torch::kBool);
+  return masked_mean(masked_abs_error(pred, gt, mask).sum(-1), mask);
 }
 
 PoseLossImpl::PoseLossImpl(const PoseLossOptions& options_) : options(options_) {

@@ -14,8 +14,8 @@ namespace aislib::config {
 
 /// The MLPs of every head (MLP^alpha, MLP^synth, MLP^beta, offsets) share these settings.
 struct MlpConfig {
-  int64_t depth = 2;               ///< number of linear layers (1 = a single linear map)
-  int64_t width = 256;             ///< width of the hidden layers
+  int64_t depth = 2;                ///< number of linear layers (1 = a single linear map)
+  int64_t width = 256;              ///< width of the hidden layers
   std::string activation = "relu";  ///< see models::mlp_activation_names()
   double dropout = 0.0;             ///< after each hidden activation
 };
@@ -39,8 +39,8 @@ struct TransformerConfig {
 };
 
 struct EncoderConfig {
-  std::string name = "bilstm";  ///< a registered encoder (models::encoder_registry())
-  BiLstmConfig bilstm;          ///< used when name = bilstm
+  std::string name = "bilstm";    ///< a registered encoder (models::encoder_registry())
+  BiLstmConfig bilstm;            ///< used when name = bilstm
   TransformerConfig transformer;  ///< used when name = transformer
 };
 
@@ -62,7 +62,9 @@ struct RigConfig {
   bool empty() const {
     return schema_file.empty() && rotations + translations + scales + scalars == 0;
   }
-  int64_t synthetic_pose_dim() const { return 6 * rotations + 3 * (translations + scales) + scalars; }
+  int64_t synthetic_pose_dim() const {
+    return 6 * rotations + 3 * (translations + scales) + scalars;
+  }
 };
 
 struct ModelConfig {

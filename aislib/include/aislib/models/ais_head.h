@@ -1,8 +1,8 @@
 #pragma once
 // The AIS layer (paper eqs. alpha..blend): alpha = sigmoid(MLP^alpha(h)),
-// p_interp = (1 - alpha) p_prev + alpha p_next, p_synth = MLP^synth(h), beta = sigmoid(MLP^beta(h)),
-// p_pred = (1 - beta) p_interp + beta p_synth; per frame and per pose dimension (rotations are
-// interpolated in the 6D space like every other slot).
+// p_interp = (1 - alpha) p_prev + alpha p_next, p_synth = MLP^synth(h), beta =
+// sigmoid(MLP^beta(h)), p_pred = (1 - beta) p_interp + beta p_synth; per frame and per pose
+// dimension (rotations are interpolated in the 6D space like every other slot).
 
 #include <torch/nn/pimpl.h>
 

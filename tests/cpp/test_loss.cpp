@@ -1,0 +1,122 @@
+// The uncertainty-weighted L1 of the paper, by hand.
+#include <cmath>
+#include <limits>
+
+#include "aislib/train/loss.h"
+#include "support.h"
+
+using namespace aislib::train;
+
+namespace {
+// B = 2, N = 3, D = 4. pred = 0 and gt holds the absolute errors; sequence 1 has 2 real frames,
+// its padding frame holds NaN, which must not leak.
+//   b0 t0: [1,0,0,0]  b0 t1: [0,4,0,0]  b0 t2: [0,0,1,2]
+//   b1 t0: [2,0,0,0]  b1 t1: [1,1,1,1]  b1 t2: padding
+struct Example {
+  torch::Tensor pred, gt, valid, keymask, sigma;
+};
+Example example() {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  Example e;
+  e.gt = torch::tensor(std::vector<float>{1, 0, 0, 0, 0, 4, 0, 0, 0,   0,   1,   2,  //
+                                          2, 0, 0, 0, 1, 1, 1, 1, nan, nan, nan, nan})
+             .view({2, 3, 4});
+  e.pred = torch::zeros({2, 3, 4});
+  e.pred[1][2].fill_(nan);
+  e.valid = torch::tensor({1, 1, 1, 1, 1, 0}).view({2, 3}).to(torch::kBool);
+  e.keymask = torch::tensor({1, 0, 0, 1, 0, 0}).view({2, 3}).to(torch::kBool);
+  e.sigma = torch::tensor({1.0f, 2.0f, 0.5f, 1.0f});
+  return e;
+}
+}  // namespace
+
+TEST_CASE("uncertainty L1 matches a hand-computed 2x3x4 example", "[loss]") {
+  auto e = example();
+  // 1/(2 sigma^2) = [0.5, 0.125, 2, 0.5]; sum_d log(1 + sigma^2) = log(2*5*1.25*2) = log 25.
+  // Weighted errors per frame: 0.5, 0.5, 2+1 = 3, 1, 0.5+0.125+2+0.5 = 3.125.
+  auto all =
+      uncertainty_l1(e.pred, e.gt, e.sigma, loss_frame_mask(e.valid, e.keymask, LossFrames::kAll));
+  CHECK(all.item<double>() == Approx(8.125 / 5 + std::log(25.0)).epsilon(1e-6));
+  // Non-keyposes: b0 t1, b0 t2, b1 t1.
+  auto inner = uncertainty_l1(e.pred, e.gt, e.sigma,
+                              loss_frame_mask(e.valid, e.keymask, LossFrames::kNonKeyposes));
+  CHECK(inner.item<double>() == Approx(6.625 / 3 + std::log(25.0)).epsilon(1e-6));
+  // Plain L1: per-frame sums 1, 4, 3, 2, 4.
+  auto l1 = frame_l1(e.pred, e.gt, loss_frame_mask(e.valid, e.keymask, LossFrames::kAll));
+  CHECK(l1.item<double>() == Approx(14.0 / 5).epsilon(1e-6));
+
+  PoseLoss module(PoseLossOptions(4).frames(LossFrames::kNonKeyposes));
+  {
+    torch::NoGradGuard g;
+    module->sigma.copy_(e.sigma);
+  }
+  CHECK(module->forward(e.pred, e.gt, e.valid, e.keymask).item<double>() ==
+        Approx(inner.item<double>()));
+  PoseLoss plain(PoseLossOptions(4).weighting(LossWeighting::kNone));
+  CHECK(plain->forward(e.pred, e.gt, e.valid, e.keymask).item<double>() == Approx(2.8));
+  CHECK(plain->parameters().empty());
+  CHECK(plain->sigma_parameters().empty());
+}
+
+TEST_CASE("sigma starts at 1, is the only parameter, and receives the analytic gradient",
+          "[loss]") {
+  auto e = example();
+  PoseLoss loss(PoseLossOptions(4));
+  CHECK(torch::equal(loss->sigma, torch::ones({4})));
+  REQUIRE(loss->parameters().size() == 1);
+  REQUIRE(loss->sigma_parameters().size() == 1);
+  CHECK(loss->sigma_parameters()[0].is_same(loss->sigma));
+  {
+    torch::NoGradGuard g;
+    loss->sigma.copy_(e.sigma);
+  }
+  loss->forward(e.pred, e.gt, e.valid, e.keymask).backward();
+  // dL/dsigma_d = -mean_t|e_td| / sigma_d^3 + 2 sigma_d / (1 + sigma_d^2), means over 5 frames
+  // 0.8, 1.0, 0.4, 0.6: [-0.8 + 1, -0.125 + 0.8, -3.2 + 0.8, -0.6 + 1].
+  auto want = torch::tensor({0.2f, 0.675f, -2.4f, 0.4f});
+  CHECK(torch::allclose(loss->sigma.grad(), want, 1e-5, 1e-6));
+}
+
+TEST_CASE("log(1 + sigma^2) keeps the loss non-negative, even as sigma shrinks", "[loss]") {
+  auto e = example();
+  const auto frames = loss_frame_mask(e.valid, e.keymask, LossFrames::kAll);
+  // Perfect predictions: a log(sigma^2) regulariser would reward sigma -> 0 without bound.
+  auto sigma = torch::full({4}, 1.0f, torch::requires_grad());
+  torch::optim::Adam adam({sigma}, torch::optim::AdamOptions(0.1));
+  double last = 1e9;
+  for (int step = 0; step < 300; ++step) {
+    auto l = uncertainty_l1(e.gt.nan_to_num(), e.gt.nan_to_num(), sigma, frames);
+    CHECK(l.item<double>() >= 0);
+    last = l.item<double>();
+    adam.zero_grad();
+    l.backward();
+    adam.step();
+  }
+  CHECK(last < 0.1);  // from 4 log 2 = 2.77
+  for (double s : {1e-3, 0.1, 1.0, 10.0, -3.0}) {
+    auto l = uncertainty_l1(e.pred, e.gt, torch::full({4}, static_cast<float>(s)), frames);
+    CHECK(l.item<double>() >= 0);
+  }
+}
+
+TEST_CASE("loss shape errors name the shapes; no counted frame gives 0", "[loss]") {
+  auto e = example();
+  CHECK_THROWS_WITH(frame_l1(e.pred, e.gt.narrow(2, 0, 3), e.valid),
+                    "loss: pred and gt must be the same [B, N, D], got [2, 3, 4] and [2, 3, 3]");
+  CHECK_THROWS_WITH(uncertainty_l1(e.pred, e.gt, torch::ones({3}), e.valid),
+                    "loss: sigma must be [D] = [4], got [3]");
+  auto none = torch::zeros({2, 3}, torch::kBool);
+  CHECK(frame_l1(e.pred, e.gt, none).item<double>() == 0);
+}
+
+TEST_CASE("NaN on padding frames reaches neither the loss nor the gradients", "[loss]") {
+  auto e = example();
+  auto pred = e.pred.clone().requires_grad_(true);
+  PoseLoss loss(PoseLossOptions(4));
+  auto l = loss->forward(pred, e.gt, e.valid, e.keymask);
+  l.backward();
+  CHECK(std::isfinite(l.item<double>()));
+  CHECK(torch::isfinite(loss->sigma.grad()).all().item<bool>());
+  CHECK(torch::isfinite(pred.grad()).all().item<bool>());
+  CHECK(pred.grad()[1][2].abs().sum().item<double>() == 0);
+}
