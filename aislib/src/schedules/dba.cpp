@@ -26,6 +26,7 @@ void DbaOptions::validate(std::vector<std::string>& errors) const {
   if (!(track_radius > 0)) {
     errors.push_back(fmt::format("dba.track_radius must be > 0 (got {})", track_radius));
   }
+  if (min_hold < 2) errors.push_back(fmt::format("dba.min_hold must be >= 2 (got {})", min_hold));
   if (min_gap < 1) errors.push_back(fmt::format("dba.min_gap must be >= 1 (got {})", min_gap));
   for (double w : weights) {
     if (!(w >= 0)) {
@@ -37,9 +38,9 @@ void DbaOptions::validate(std::vector<std::string>& errors) const {
 
 std::string DbaOptions::to_string() const {
   return fmt::format(
-      "sigma0={} num_scales={} min_scales={} rest_threshold={} track_radius={} min_gap={} "
-      "weights={}",
-      sigma0, num_scales, min_scales, rest_threshold, track_radius, min_gap,
+      "sigma0={} num_scales={} min_scales={} rest_threshold={} min_hold={} track_radius={} "
+      "min_gap={} weights={}",
+      sigma0, num_scales, min_scales, rest_threshold, min_hold, track_radius, min_gap,
       weights.empty() ? std::string("uniform") : fmt::format("[{} values]", weights.size()));
 }
 
@@ -146,34 +147,48 @@ std::vector<int64_t> dba_keyposes(const torch::Tensor& x, const DbaOptions& opti
   const int k_count = options.num_scales;
   const auto sigmas = scale_sigmas(options);
 
-  // Minima masks of every scale at once: [K, N].
-  const torch::Tensor motion = smoothed[0];
+  // Rest and strict-minimum masks of every scale at once: [K, N].
+  const torch::Tensor motion = smoothed[0].contiguous();
   const torch::Tensor rest_speed = smoothed[1];
   const torch::Tensor threshold = motion.mean(1, /*keepdim=*/true) * options.rest_threshold;
-  const torch::Tensor rest = rest_speed <= threshold;
-  const auto opts_bool = torch::TensorOptions().dtype(torch::kBool);
-  const torch::Tensor no = torch::zeros({k_count, 1}, opts_bool);
-  const torch::Tensor rest_prev = torch::cat({no, rest.slice(1, 0, n - 1)}, 1);
-  const torch::Tensor rest_next = torch::cat({rest.slice(1, 1), no}, 1);
-  const torch::Tensor rest_end = rest & (~rest_prev | ~rest_next);
+  const torch::Tensor rest = (rest_speed <= threshold).contiguous();
   const double inf = std::numeric_limits<double>::infinity();
   const torch::Tensor pad = torch::full({k_count, 1}, inf, torch::kDouble);
   const torch::Tensor m_prev = torch::cat({pad, motion.slice(1, 0, n - 1)}, 1);
   const torch::Tensor m_next = torch::cat({motion.slice(1, 1), pad}, 1);
-  const torch::Tensor strict = (motion < m_prev) & (motion <= m_next) & ~rest;
-  const torch::Tensor minima_mask = (rest_end | strict).contiguous();
-  const torch::Tensor rest_end_c = rest_end.contiguous();
-  auto min_acc = minima_mask.accessor<bool, 2>();
-  auto rest_acc = rest_end_c.accessor<bool, 2>();
+  const torch::Tensor strict = ((motion < m_prev) & (motion <= m_next) & ~rest).contiguous();
+  auto rest_acc = rest.accessor<bool, 2>();
+  auto strict_acc = strict.accessor<bool, 2>();
+  auto motion_acc = motion.accessor<double, 2>();
 
+  // Per scale: strict minima outside rest, and per rest run either both ends (a hold of at least
+  // min_hold frames) or its slowest frame (a brief stop, e.g. a smooth turning point).
   std::vector<std::vector<int64_t>> minima(k_count);
   std::vector<std::vector<char>> minima_rest(k_count);
   for (int k = 0; k < k_count; ++k) {
     for (int64_t t = 0; t < n; ++t) {
-      if (min_acc[k][t]) {
+      if (strict_acc[k][t]) {
         minima[k].push_back(t);
-        minima_rest[k].push_back(rest_acc[k][t]);
+        minima_rest[k].push_back(0);
+        continue;
       }
+      if (!rest_acc[k][t]) continue;
+      int64_t end = t;
+      int64_t slowest = t;
+      while (end + 1 < n && rest_acc[k][end + 1]) {
+        ++end;
+        if (motion_acc[k][end] < motion_acc[k][slowest]) slowest = end;
+      }
+      if (end - t + 1 >= options.min_hold) {
+        minima[k].push_back(t);
+        minima_rest[k].push_back(1);
+        minima[k].push_back(end);
+        minima_rest[k].push_back(1);
+      } else {
+        minima[k].push_back(slowest);
+        minima_rest[k].push_back(0);
+      }
+      t = end;
     }
   }
 

@@ -23,7 +23,10 @@ struct DbaOptions {
   /// A frame is at rest at scale k when its smoothed rest speed is <= rest_threshold times the
   /// mean smoothed speed of the sequence at that scale. A rest run counts as a minimum at both
   /// ends.
-  double rest_threshold = 0.1;
+  double rest_threshold = 0.2;
+  /// A rest run of at least this many frames is a hold (a minimum at both ends); a shorter one is
+  /// a brief stop (one minimum, at its slowest frame).
+  int64_t min_hold = 4;
   /// Coarse-to-fine linking radius, in units of the coarser scale's σ (at least 1 frame).
   double track_radius = 2.0;
   /// Minimum distance in frames between two keyposes (also to the first and last frame).
