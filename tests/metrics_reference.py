@@ -67,22 +67,20 @@ def qmatrix(q):
 
 
 def fk(local_q, root, offsets, parents):
-    """Global quaternions (by quaternion products) and positions (by matrices)."""
+    """Global quaternions by quaternion products; each offset is turned by the matrix of its
+    parent's global quaternion. The benchmark applies the quaternions as they are (the Interp
+    baseline's lerped quaternions are not quite unit), so the matrix is not re-orthonormalised."""
     J = len(parents)
     gq = [None] * J
-    gm = [None] * J
     gx = [None] * J
-    local_m = qmatrix(local_q)
     for j in range(J):
         p = parents[j]
         if p < 0:
             gq[j] = local_q[..., j, :]
-            gm[j] = local_m[..., j, :, :]
             gx[j] = root
         else:
             gq[j] = qmul(gq[p], local_q[..., j, :])
-            gm[j] = gm[p] @ local_m[..., j, :, :]
-            gx[j] = gx[p] + np.einsum('...ij,j->...i', gm[p], offsets[j])
+            gx[j] = gx[p] + np.einsum('...ij,j->...i', qmatrix(gq[p]), offsets[j])
     return np.stack(gq, -2), np.stack(gx, -2)
 
 

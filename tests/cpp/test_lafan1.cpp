@@ -79,8 +79,8 @@ TEST_CASE("LaFAN1 protocol matches the NumPy reference on real windows", "[lafan
   REQUIRE(static_cast<int64_t>(mean.size()) == bench.position_mean.numel());
   for (size_t i = 0; i < mean.size(); ++i) {
     INFO("coordinate " << i);
-    CHECK(bench.position_mean[i].item<double>() == Approx(mean[i]).margin(1e-7));
-    CHECK(bench.position_std[i].item<double>() == Approx(std[i]).margin(1e-7));
+    CHECK(bench.position_mean[i].item<double>() == Approx(mean[i]).margin(1e-9));
+    CHECK(bench.position_std[i].item<double>() == Approx(std[i]).margin(1e-9));
   }
   const std::map<std::string, eval::Lafan1Predictor> predictors{
       {"zerov", eval::lafan1_zero_velocity()}, {"interp", eval::lafan1_interp()}};
@@ -89,9 +89,9 @@ TEST_CASE("LaFAN1 protocol matches the NumPy reference on real windows", "[lafan
       const auto& want = ref["gaps"][std::to_string(r.gap)][name];
       INFO(name << " gap " << r.gap);
       CHECK(r.windows == bench.test.size());
-      CHECK(r.l2p == Approx(want["l2p"].get<double>()).margin(1e-5));
-      CHECK(r.l2q == Approx(want["l2q"].get<double>()).margin(1e-5));
-      CHECK(r.npss == Approx(want["npss"].get<double>()).margin(1e-5));
+      CHECK(r.l2p == Approx(want["l2p"].get<double>()).margin(1e-9));
+      CHECK(r.l2q == Approx(want["l2q"].get<double>()).margin(1e-9));
+      CHECK(r.npss == Approx(want["npss"].get<double>()).margin(1e-9));
     }
   }
 }
@@ -111,7 +111,7 @@ TEST_CASE("LaFAN1 windows follow the benchmark's cut and preprocessing", "[lafan
                                        torch::tensor(std::vector<int64_t>{0, 2})});
   CHECK(xz.mean(1).abs().max().item<double>() < 1e-9);
   // The root's +Y axis at frame 9, on the ground plane, points along +X.
-  auto up = torch::tensor(std::vector<double>{0, 1, 0}).expand({test.size(), 3});
+  auto up = torch::tensor(std::vector<double>{0, 1, 0}, torch::kDouble).expand({test.size(), 3});
   auto forward = geometry::quat_rotate(test.local_quats.select(1, 9).select(1, 0), up);
   forward.select(1, 1).zero_();
   forward = forward / forward.norm(2, -1, true);

@@ -118,8 +118,8 @@ TEST_CASE("stl1 matches a hand-computed 2-subsequence example exactly", "[metric
   // Keys {0, 2, 4}: subsequences [0, 1] and [2, 3] (L = 2 each), N = 5.
   // [0, 1]: δ ∈ {0, 1, 2} (δ < 0 leaves the sequence): costs 1, 0, 2 -> 0.
   // [2, 3]: δ ∈ {-2, -1, 0, 1} (δ = 2 leaves it): costs 5, 4, 2, 2 -> 2.  STL1 = (0 + 2) / 5.
-  auto gt = torch::tensor(std::vector<double>{0, 1, 2, 3, 4}).view({1, 5, 1});
-  auto pred = torch::tensor(std::vector<double>{0, 0, 1, 2, 5}).view({1, 5, 1});
+  auto gt = torch::tensor(std::vector<double>{0, 1, 2, 3, 4}, torch::kDouble).view({1, 5, 1});
+  auto pred = torch::tensor(std::vector<double>{0, 0, 1, 2, 5}, torch::kDouble).view({1, 5, 1});
   auto keymask = torch::zeros({1, 5}, torch::kBool);
   keymask[0][2] = true;
   CHECK(eval::stl1(pred, gt, keymask).item<double>() == 0.4);
@@ -302,7 +302,7 @@ rig::RigSchema translate_rotate_rig() {
 
 /// Rotation by `deg` degrees about Z, as 6D.
 torch::Tensor sixd_about_z(double deg) {
-  auto aa = torch::tensor(std::vector<double>{0, 0, deg * M_PI / 180});
+  auto aa = torch::tensor(std::vector<double>{0, 0, deg * M_PI / 180}, torch::kDouble);
   return geometry::matrix_to_sixd(geometry::axis_angle_to_matrix(aa));
 }
 
@@ -342,7 +342,7 @@ TEST_CASE("step, linear and slerp baselines match hand values", "[baselines]") {
   auto poses = torch::zeros({1, N, schema.pose_dim()}, torch::kDouble);
   // Keys 0 and 4: translation 0 -> (4, 8, -4), rotation 0° -> 90° about Z, scalar 1 -> 3.
   poses[0][0].narrow(0, 3, 6).copy_(sixd_about_z(0));
-  poses[0][4].narrow(0, 0, 3).copy_(torch::tensor(std::vector<double>{4, 8, -4}));
+  poses[0][4].narrow(0, 0, 3).copy_(torch::tensor(std::vector<double>{4, 8, -4}, torch::kDouble));
   poses[0][4].narrow(0, 3, 6).copy_(sixd_about_z(90));
   poses[0][0][9] = 1.0;
   poses[0][4][9] = 3.0;
