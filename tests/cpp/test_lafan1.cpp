@@ -156,7 +156,7 @@ TEST_CASE("pose-space baselines through lafan1_from_predictor agree with Zero-V 
       Catch::Contains("the rig has no rotation 'rotate' on LaFAN1 joint 'LeftUpLeg'"));
 }
 
-TEST_CASE("SLERP beats Zero-V at every gap on the subject-5 windows, as in the official figures",
+TEST_CASE("SLERP beats Zero-V at every gap on the subject-5 windows as in the official figures",
           "[lafan1]") {
   const auto& bench = full_benchmark();
   CHECK(bench.test.clips.front() == "fallAndGetUp1_subject5");
