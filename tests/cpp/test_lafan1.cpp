@@ -58,7 +58,8 @@ std::map<int64_t, eval::Lafan1GapResult> by_gap(const std::vector<eval::Lafan1Ga
 TEST_CASE("LaFAN1 protocol matches the NumPy reference on real windows", "[lafan1]") {
   const auto& bench = subset_benchmark();
   std::random_device rd;
-  const fs::path out = fs::temp_directory_path() / ("aislib_lafan1_" + std::to_string(rd()) + ".json");
+  const fs::path out =
+      fs::temp_directory_path() / ("aislib_lafan1_" + std::to_string(rd()) + ".json");
   std::string cmd = "/usr/bin/python3 '" + std::string(AISLIB_SOURCE_DIR) +
                     "/tests/metrics_reference.py' lafan1 '" + out.string() + "' --train";
   for (const auto& f : subset_train()) cmd += " '" + f + "'";
@@ -120,8 +121,8 @@ TEST_CASE("LaFAN1 windows follow the benchmark's cut and preprocessing", "[lafan
   auto dots = (test.local_quats.narrow(1, 1, 64) * test.local_quats.narrow(1, 0, 64)).sum(-1);
   CHECK(dots.min().item<double>() >= 0);
   // The benchmark skeleton is the first training clip's: the LaFAN1 parents.
-  CHECK(bench.skeleton.parents == std::vector<int64_t>{-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11,
-                                                       12, 11, 14, 15, 16, 11, 18, 19, 20});
+  CHECK(bench.skeleton.parents == std::vector<int64_t>{-1, 0,  1,  2,  3,  0,  5,  6,  7,  0,  9,
+                                                       10, 11, 12, 11, 14, 15, 16, 11, 18, 19, 20});
   auto query = eval::lafan1_query(bench, 15);
   CHECK(query.local_quats.size(1) == 26);
   CHECK(query.local_quats.narrow(1, 10, 15).abs().max().item<double>() == 0.0);  // hidden gap
@@ -151,8 +152,9 @@ TEST_CASE("pose-space baselines through lafan1_from_predictor agree with Zero-V 
   CHECK(torch::allclose(slerp_rig.local_quats, interp_q.local_quats, 0, 5e-3));
   CHECK(torch::allclose(slerp_rig.root_positions, interp_q.root_positions, 0, 1e-3));
   CHECK_THROWS_WITH(
-      eval::lafan1_from_predictor(eval::make_baseline("linear"),
-                                  rig::RigSchema({{"Hips", {{"rotate", rig::AttributeKind::kRotation}}}}))(query),
+      eval::lafan1_from_predictor(
+          eval::make_baseline("linear"),
+          rig::RigSchema({{"Hips", {{"rotate", rig::AttributeKind::kRotation}}}}))(query),
       Catch::Contains("the rig has no rotation 'rotate' on LaFAN1 joint 'LeftUpLeg'"));
 }
 
@@ -168,8 +170,10 @@ TEST_CASE("SLERP beats Zero-V at every gap on the subject-5 windows as in the of
       {5, {1.523, 0.373}}, {15, {3.694, 1.249}}, {30, {6.600, 2.316}}, {45, {9.329, 3.447}}};
   const std::map<int64_t, std::array<double, 2>> official_l2q{
       {5, {0.56, 0.22}}, {15, {1.10, 0.62}}, {30, {1.51, 0.98}}, {45, {1.81, 1.25}}};
-  const std::map<int64_t, std::array<double, 2>> official_npss{
-      {5, {0.0053, 0.0023}}, {15, {0.0522, 0.0391}}, {30, {0.2318, 0.2013}}, {45, {0.4918, 0.4493}}};
+  const std::map<int64_t, std::array<double, 2>> official_npss{{5, {0.0053, 0.0023}},
+                                                               {15, {0.0522, 0.0391}},
+                                                               {30, {0.2318, 0.2013}},
+                                                               {45, {0.4918, 0.4493}}};
   auto same_order = [](double got, double official) {
     return got > official / 3 && got < official * 3;
   };

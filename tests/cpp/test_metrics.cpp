@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "aislib/eval/baselines.h"
+#include "aislib/eval/evaluator.h"
 #include "aislib/eval/metrics.h"
 #include "aislib/geometry/rotations.h"
 #include "aislib/rig/masking.h"
@@ -127,7 +128,8 @@ TEST_CASE("stl1 matches a hand-computed 2-subsequence example exactly", "[metric
   auto gtp = torch::cat({gt, torch::full({1, 2, 1}, NAN, torch::kDouble)}, 1);
   auto predp = torch::cat({pred, torch::full({1, 2, 1}, NAN, torch::kDouble)}, 1);
   auto batch_gt = torch::cat({gtp, torch::zeros({1, 7, 1}, torch::kDouble)}, 0).to(torch::kFloat);
-  auto batch_pred = torch::cat({predp, torch::ones({1, 7, 1}, torch::kDouble)}, 0).to(torch::kFloat);
+  auto batch_pred =
+      torch::cat({predp, torch::ones({1, 7, 1}, torch::kDouble)}, 0).to(torch::kFloat);
   auto mask = torch::zeros({2, 7}, torch::kBool);
   mask[0][2] = true;
   mask[0][6] = true;  // on padding: ignored
@@ -242,8 +244,8 @@ TEST_CASE("npss over padded sequences transforms each sequence over its own fram
   auto lengths = torch::tensor(std::vector<int64_t>{12, 7, 7});
   auto parts = eval::npss_parts(pred, gt, lengths);
   auto full = eval::npss_parts(pred.narrow(0, 0, 1), gt.narrow(0, 0, 1));
-  auto short7 = eval::npss_parts(pred.narrow(0, 1, 2).narrow(1, 0, 7),
-                                 gt.narrow(0, 1, 2).narrow(1, 0, 7));
+  auto short7 =
+      eval::npss_parts(pred.narrow(0, 1, 2).narrow(1, 0, 7), gt.narrow(0, 1, 2).narrow(1, 0, 7));
   CHECK(torch::allclose(parts.emd[0], full.emd[0]));
   CHECK(torch::allclose(parts.emd.narrow(0, 1, 2), short7.emd));
   CHECK(torch::allclose(parts.weight.narrow(0, 1, 2), short7.weight));
@@ -328,7 +330,8 @@ TEST_CASE("every baseline reproduces the keyposes and holds padding", "[baseline
     INFO("baseline " << name);
     auto out = eval::make_baseline(name)(batch, schema);
     REQUIRE(out.sizes() == poses.sizes());
-    for (auto [b, t] : std::vector<std::pair<int, int>>{{0, 0}, {0, 4}, {0, 8}, {1, 0}, {1, 2}, {1, 5}}) {
+    for (auto [b, t] :
+         std::vector<std::pair<int, int>>{{0, 0}, {0, 4}, {0, 8}, {1, 0}, {1, 2}, {1, 5}}) {
       CHECK(torch::equal(out[b][t], poses[b][t]));
     }
     CHECK(torch::equal(out[1].narrow(0, 6, 3), poses[1][5].expand({3, -1})));  // padding
@@ -363,8 +366,9 @@ TEST_CASE("step, linear and slerp baselines match hand values", "[baselines]") {
   }
   // Linear 6D is not a rotation half-way; SLERP is.
   CHECK_FALSE(torch::allclose(lin[0][2].narrow(0, 3, 6), sixd_about_z(45), 1e-3, 1e-3));
-  CHECK_THROWS_WITH(eval::slerp(batch, rig::RigSchema({{"a", {{"t", rig::AttributeKind::kScalar}}}})),
-                    Catch::Contains("the schema has pose_dim 1 but the batch has D = 10"));
+  CHECK_THROWS_WITH(
+      eval::slerp(batch, rig::RigSchema({{"a", {{"t", rig::AttributeKind::kScalar}}}})),
+      Catch::Contains("the schema has pose_dim 1 but the batch has D = 10"));
 }
 
 TEST_CASE("spline baseline: Hermite values, no overshoot, flat extrema, exact on lines",
@@ -411,7 +415,8 @@ TEST_CASE("spline baseline: Hermite values, no overshoot, flat extrema, exact on
     CHECK(below < 1.0);
     CHECK(below > 0.97);
     // The clamped variant does overshoot around that extremum (smooth slope through it).
-    auto clamped = eval::spline(rig::make_masked_batch(p, keys, lengths), {eval::TangentMode::kClamped});
+    auto clamped =
+        eval::spline(rig::make_masked_batch(p, keys, lengths), {eval::TangentMode::kClamped});
     CHECK(clamped[0][4][0].item<double>() > 1.1);
   }
 }
@@ -429,4 +434,54 @@ TEST_CASE("baselines are found by name, case-insensitively, with a list of names
   CHECK_THROWS_WITH(eval::make_baseline("cubic"),
                     "unknown baseline 'cubic' (known: zero_velocity, linear, slerp, spline, "
                     "spline_clamped, step)");
+}
+
+// ------------------------------------------------------------------------------------------------
+// Evaluator
+
+TEST_CASE("evaluate_sequences averages per-sequence STL1 and pools NPSS, whatever the batching",
+          "[metrics]") {
+  torch::manual_seed(21);
+  rig::RigSchema schema({{"a", {{"t", rig::AttributeKind::kTranslation}}},
+                         {"b", {{"s", rig::AttributeKind::kScalar}}}});
+  std::vector<eval::EvalSequence> seqs;
+  const std::vector<int64_t> lengths{17, 9, 17, 30};
+  for (size_t i = 0; i < lengths.size(); ++i) {
+    seqs.push_back({"seq" + std::to_string(i),
+                    torch::randn({lengths[i], 4}).cumsum(0),
+                    {lengths[i] / 3, lengths[i] / 2}});
+  }
+  auto predictor = eval::make_baseline("spline");
+  eval::EvalOptions one, many;
+  one.batch_size = 1;
+  many.batch_size = 3;
+  auto a = eval::evaluate_sequences(seqs, predictor, schema, one);
+  auto b = eval::evaluate_sequences(seqs, predictor, schema, many);
+  CHECK(a.sequences == 4);
+  CHECK(a.frames == 17 + 9 + 17 + 30);
+  CHECK(a.keyposes == 4 * 4);
+  CHECK(a.stl1 == Approx(b.stl1).epsilon(1e-12));
+  CHECK(a.npss == Approx(b.npss).epsilon(1e-12));
+  // By hand: every sequence alone, then the mean (STL1) and the pooled weights (NPSS).
+  double stl1_sum = 0;
+  eval::NpssAccumulator acc;
+  for (const auto& s : seqs) {
+    auto gt = s.pose.unsqueeze(0);
+    const int64_t n = s.pose.size(0);
+    auto batch = rig::make_masked_batch(gt, rig::keymask_from_indices(s.keys, n).unsqueeze(0),
+                                        torch::tensor(std::vector<int64_t>{n}));
+    auto pred = predictor(batch, schema).to(torch::kDouble);
+    stl1_sum += eval::stl1(pred, gt.to(torch::kDouble), batch.keymask).item<double>();
+    acc.add(eval::npss_parts(pred, gt.to(torch::kDouble)));
+  }
+  CHECK(a.stl1 == Approx(stl1_sum / 4).epsilon(1e-12));
+  CHECK(a.npss == Approx(acc.value()).epsilon(1e-12));
+  CHECK(a.stl1 > 0);
+  CHECK(a.stl1 <= a.l1);
+  seqs[1].keys.push_back(9);
+  CHECK_THROWS_WITH(eval::evaluate_sequences(seqs, predictor, schema),
+                    "evaluation sequence 'seq1': keypose 9 outside [0, 8]");
+  seqs[1].pose = torch::zeros({9, 5});
+  CHECK_THROWS_WITH(eval::evaluate_sequences(seqs, predictor, schema),
+                    "evaluation sequence 'seq1' must be [N, 4] (the rig's D)");
 }

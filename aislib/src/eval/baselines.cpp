@@ -51,8 +51,8 @@ torch::Tensor slerp(const rig::MaskedBatch& batch, const rig::RigSchema& schema)
   const int64_t D = batch.p_prev.size(2);
   if (schema.pose_dim() != D) {
     throw std::invalid_argument("slerp: the schema has pose_dim " +
-                                std::to_string(schema.pose_dim()) + " but the batch has D = " +
-                                std::to_string(D));
+                                std::to_string(schema.pose_dim()) +
+                                " but the batch has D = " + std::to_string(D));
   }
   auto out = linear(batch);
   const auto offsets = schema.rotation_offsets();
@@ -82,8 +82,8 @@ torch::Tensor spline(const rig::MaskedBatch& batch, const SplineOptions& options
   auto last = (batch.lengths.to(t.device()) - 1).unsqueeze(1);
   // For every frame taken as a keypose k: its neighbouring keys a = l(k-1) and c = r(k+1).
   auto a = torch::cat({batch.prev_index.narrow(1, 0, 1), batch.prev_index.narrow(1, 0, N - 1)}, 1);
-  auto c = torch::cat({batch.next_index.narrow(1, 1, N - 1), batch.next_index.narrow(1, N - 1, 1)},
-                      1);
+  auto c =
+      torch::cat({batch.next_index.narrow(1, 1, N - 1), batch.next_index.narrow(1, N - 1, 1)}, 1);
   a = torch::where(t == 0, t, a);
   c = torch::where(t >= last, t, c);
   auto first_key = (a == t).unsqueeze(-1);
@@ -92,8 +92,8 @@ torch::Tensor spline(const rig::MaskedBatch& batch, const SplineOptions& options
   auto span = [&](const torch::Tensor& x) {
     return x.clamp_min(1).to(p.scalar_type()).unsqueeze(-1);
   };
-  auto dl = (p - va) / span(t - a);    // secant to the previous key
-  auto dr = (vc - p) / span(c - t);    // secant to the next key
+  auto dl = (p - va) / span(t - a);  // secant to the previous key
+  auto dr = (vc - p) / span(c - t);  // secant to the next key
   auto smooth = (vc - va) / span(c - a);
   torch::Tensor m;
   if (options.tangents == TangentMode::kAuto) {
@@ -103,8 +103,7 @@ torch::Tensor spline(const rig::MaskedBatch& batch, const SplineOptions& options
     m = torch::where(first_key | last_key, torch::zeros_like(m), m);
   } else {
     const double tol = options.clamp_tolerance;
-    m = torch::where((p - va).abs() <= tol, dl,
-                     torch::where((vc - p).abs() <= tol, dr, smooth));
+    m = torch::where((p - va).abs() <= tol, dl, torch::where((vc - p).abs() <= tol, dr, smooth));
     m = torch::where(first_key, dr, torch::where(last_key, dl, m));
     m = torch::where(first_key & last_key, torch::zeros_like(m), m);
   }
@@ -128,7 +127,8 @@ struct Entry {
 
 const std::vector<Entry>& registry() {
   static const std::vector<Entry> entries = {
-      {"zero_velocity", [](const rig::MaskedBatch& b, const rig::RigSchema&) { return zero_velocity(b); }},
+      {"zero_velocity",
+       [](const rig::MaskedBatch& b, const rig::RigSchema&) { return zero_velocity(b); }},
       {"linear", [](const rig::MaskedBatch& b, const rig::RigSchema&) { return linear(b); }},
       {"slerp", [](const rig::MaskedBatch& b, const rig::RigSchema& s) { return slerp(b, s); }},
       {"spline", [](const rig::MaskedBatch& b, const rig::RigSchema&) { return spline(b); }},

@@ -34,10 +34,13 @@ struct Lafan1Clip {
 int axis_of(io::BvhChannel c) {
   switch (c) {
     case io::BvhChannel::kXposition:
-    case io::BvhChannel::kXrotation: return 0;
+    case io::BvhChannel::kXrotation:
+      return 0;
     case io::BvhChannel::kYposition:
-    case io::BvhChannel::kYrotation: return 1;
-    default: return 2;
+    case io::BvhChannel::kYrotation:
+      return 1;
+    default:
+      return 2;
   }
 }
 
@@ -92,10 +95,11 @@ Lafan1Clip read_lafan1_clip(const std::string& path) {
         throw core::DataError(path + ": joint '" + joint.name +
                               "' has position channels; LaFAN1 moves the root only");
       }
-      factors.push_back(axis_quat(motion.select(1, base + static_cast<int64_t>(c)) * (kPi / 180),
-                                  axis_of(ch)));
+      factors.push_back(
+          axis_quat(motion.select(1, base + static_cast<int64_t>(c)) * (kPi / 180), axis_of(ch)));
     }
-    for (auto it = factors.rbegin(); it != factors.rend(); ++it) q = geometry::quat_multiply(*it, q);
+    for (auto it = factors.rbegin(); it != factors.rend(); ++it)
+      q = geometry::quat_multiply(*it, q);
     quats.push_back(q);
   }
   clip.skeleton.offsets = torch::tensor(offsets, torch::kDouble).view({J, 3});
@@ -334,11 +338,11 @@ std::vector<Lafan1GapResult> evaluate_lafan1(const Lafan1Benchmark& bench,
     }
     auto gt_q = bench.test.local_quats.narrow(1, past, gap);
     auto gt_x = bench.test.root_positions.narrow(1, past, gap);
-    auto gt = geometry::forward_kinematics(gt_q, bench.skeleton.offsets, gt_x, bench.skeleton.parents);
-    auto pr = geometry::forward_kinematics(pred.local_quats.to(torch::kDouble),
-                                           bench.skeleton.offsets,
-                                           pred.root_positions.to(torch::kDouble),
-                                           bench.skeleton.parents);
+    auto gt =
+        geometry::forward_kinematics(gt_q, bench.skeleton.offsets, gt_x, bench.skeleton.parents);
+    auto pr = geometry::forward_kinematics(
+        pred.local_quats.to(torch::kDouble), bench.skeleton.offsets,
+        pred.root_positions.to(torch::kDouble), bench.skeleton.parents);
     Lafan1GapResult r;
     r.gap = gap;
     r.windows = W;
@@ -439,8 +443,8 @@ Lafan1Predictor lafan1_from_predictor(Predictor predictor, rig::RigSchema schema
     const auto layout = layout_of(*q.skeleton, schema);
     const int64_t W = q.local_quats.size(0), T = q.local_quats.size(1);
     const int64_t J = q.local_quats.size(2);
-    auto pose = lafan1_to_pose(q.local_quats, q.root_positions, *q.skeleton, schema)
-                    .to(torch::kFloat);
+    auto pose =
+        lafan1_to_pose(q.local_quats, q.root_positions, *q.skeleton, schema).to(torch::kFloat);
     auto origin = pose.narrow(-1, layout.root, 3).narrow(1, 0, 1).clone();
     pose = rig::make_root_relative(pose, schema, layout.root_controller);
     if (normalizer) pose = normalizer->normalise(pose);

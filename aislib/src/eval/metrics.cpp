@@ -70,7 +70,8 @@ torch::Tensor stl1(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
   // l(t): the keypose that opens the subsequence frame t belongs to.
   auto prev = std::get<0>(torch::where(key, t, torch::full_like(t, -1)).cummax(1));
   // r(t), then the end (exclusive) of the subsequence starting at key s: r(s + 1).
-  auto next = std::get<0>(torch::where(key, t, torch::full_like(t, N)).flip({1}).cummin(1)).flip({1});
+  auto next =
+      std::get<0>(torch::where(key, t, torch::full_like(t, N)).flip({1}).cummin(1)).flip({1});
   auto end = torch::cat({next.narrow(1, 1, N - 1), torch::full({B, 1}, N, lopts)}, 1);
   auto starts = key & (t < last);  // every keypose but the last opens a subsequence
   auto seg_len = torch::where(starts, end - t, torch::zeros_like(t));
@@ -100,8 +101,8 @@ torch::Tensor stl1(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
     sums = sums.narrow(2, 0, N);
     // δ is admissible for the subsequence [s, e) when |δ| <= e - s and [s+δ, e-1+δ] ⊂ [0, N_b-1].
     auto d = delta.view({1, C, 1});
-    auto ok = starts.unsqueeze(1) & (d.abs() <= seg_len.unsqueeze(1)) &
-              (t.unsqueeze(1) + d >= 0) & (end.unsqueeze(1) - 1 + d <= last.unsqueeze(1));
+    auto ok = starts.unsqueeze(1) & (d.abs() <= seg_len.unsqueeze(1)) & (t.unsqueeze(1) + d >= 0) &
+              (end.unsqueeze(1) - 1 + d <= last.unsqueeze(1));
     sums = torch::where(ok, sums, torch::full_like(sums, inf));
     best = torch::minimum(best, std::get<0>(sums.min(1)));
   }

@@ -3,11 +3,11 @@
 // p_pred [B, N, D] out. They use only the input keyposes (s0 / p_prev / p_next of the batch), so
 // they reproduce every keypose exactly. See docs/metrics.md.
 
+#include <torch/types.h>
+
 #include <functional>
 #include <string>
 #include <vector>
-
-#include <torch/types.h>
 
 #include "aislib/rig/masking.h"
 #include "aislib/rig/schema.h"

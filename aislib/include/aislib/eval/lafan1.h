@@ -4,13 +4,13 @@
 // NPSS per transition length. Quaternions are w-first with the Hamilton product. See
 // docs/metrics.md ("LaFAN1 protocol") and docs/benchmarks.md.
 
+#include <torch/types.h>
+
 #include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <torch/types.h>
 
 #include "aislib/eval/baselines.h"
 #include "aislib/rig/clip.h"
@@ -46,8 +46,8 @@ struct Lafan1Skeleton {
 /// windowing), then per window the mean root XZ subtracted and the window rotated about Y so that
 /// the root faces +X at frame past-1.
 struct Lafan1Windows {
-  torch::Tensor local_quats;     ///< [W, T, J, 4] float64
-  torch::Tensor root_positions;  ///< [W, T, 3] float64, cm
+  torch::Tensor local_quats;       ///< [W, T, J, 4] float64
+  torch::Tensor root_positions;    ///< [W, T, 3] float64, cm
   std::vector<std::string> clips;  ///< per window, the clip name
   std::vector<int64_t> starts;     ///< per window, its first frame in the clip
   int64_t size() const { return static_cast<int64_t>(starts.size()); }

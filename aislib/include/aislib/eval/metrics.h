@@ -2,10 +2,10 @@
 // Evaluation metrics: the paper's Shift-Tolerant L1 (STL1), NPSS (Gopalakrishnan et al. 2018) as
 // in the LaFAN1 benchmark, and the benchmark's L2P / L2Q. See docs/metrics.md.
 
+#include <torch/types.h>
+
 #include <cstdint>
 #include <vector>
-
-#include <torch/types.h>
 
 namespace aislib::eval {
 
@@ -22,9 +22,8 @@ namespace aislib::eval {
 ///
 /// Vectorised over the batch, the frames and the shifts; the shifts are processed in chunks so
 /// that no intermediate exceeds `max_elements` elements (B × shifts × N × D).
-torch::Tensor stl1(const torch::Tensor& pred, const torch::Tensor& gt,
-                   const torch::Tensor& keymask, const torch::Tensor& lengths = {},
-                   int64_t max_elements = int64_t{1} << 25);
+torch::Tensor stl1(const torch::Tensor& pred, const torch::Tensor& gt, const torch::Tensor& keymask,
+                   const torch::Tensor& lengths = {}, int64_t max_elements = int64_t{1} << 25);
 
 /// STL1 with the keyposes of every sequence given as sorted index lists (keys[b] ⊂ [0, N_b-1]).
 torch::Tensor stl1(const torch::Tensor& pred, const torch::Tensor& gt,

@@ -1,0 +1,101 @@
+#include "aislib/eval/evaluator.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <numeric>
+#include <thread>
+
+#include "aislib/core/error.h"
+#include "aislib/eval/metrics.h"
+#include "aislib/rig/masking.h"
+
+namespace aislib::eval {
+namespace {
+
+/// Sets torch's intra-op thread count for a scope.
+class ThreadScope {
+ public:
+  explicit ThreadScope(int threads) : previous_(torch::get_num_threads()) {
+    const int n = threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency());
+    if (n > 0) torch::set_num_threads(n);
+  }
+  ~ThreadScope() { torch::set_num_threads(previous_); }
+
+ private:
+  int previous_;
+};
+
+}  // namespace
+
+EvalScores evaluate_sequences(const std::vector<EvalSequence>& sequences,
+                              const Predictor& predictor, const rig::RigSchema& schema,
+                              const EvalOptions& options) {
+  const int64_t D = schema.pose_dim();
+  for (const auto& s : sequences) {
+    if (!s.pose.defined() || s.pose.dim() != 2 || s.pose.size(1) != D) {
+      throw core::DataError("evaluation sequence '" + s.name + "' must be [N, " +
+                            std::to_string(D) + "] (the rig's D)");
+    }
+    if (s.pose.size(0) < 2) {
+      throw core::DataError("evaluation sequence '" + s.name + "' has fewer than 2 frames");
+    }
+  }
+  ThreadScope threads(options.num_threads);
+  torch::NoGradGuard no_grad;
+  // Longest first, so that each batch pads little.
+  std::vector<size_t> order(sequences.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return sequences[a].pose.size(0) > sequences[b].pose.size(0);
+  });
+  EvalScores scores;
+  NpssAccumulator npss_sum;
+  double stl1_sum = 0, l1_sum = 0;
+  const size_t batch = static_cast<size_t>(std::max<int64_t>(1, options.batch_size));
+  for (size_t first = 0; first < order.size(); first += batch) {
+    const size_t count = std::min(batch, order.size() - first);
+    const int64_t N = sequences[order[first]].pose.size(0);
+    auto poses = torch::zeros({static_cast<int64_t>(count), N, D}, torch::kFloat);
+    auto keymask = torch::zeros({static_cast<int64_t>(count), N}, torch::kBool);
+    auto lengths = torch::zeros({static_cast<int64_t>(count)}, torch::kLong);
+    for (size_t i = 0; i < count; ++i) {
+      const auto& s = sequences[order[first + i]];
+      const int64_t n = s.pose.size(0);
+      poses[i].narrow(0, 0, n).copy_(s.pose);
+      lengths[i] = n;
+      for (int64_t k : s.keys) {
+        if (k < 0 || k >= n) {
+          throw core::DataError("evaluation sequence '" + s.name + "': keypose " +
+                                std::to_string(k) + " outside [0, " + std::to_string(n - 1) + "]");
+        }
+        keymask[i][k] = true;
+      }
+    }
+    auto masked = rig::make_masked_batch(poses, keymask, lengths);
+    auto pred = predictor(masked, schema);
+    if (!pred.defined() || pred.sizes() != poses.sizes()) {
+      throw core::DataError("the predictor returned " +
+                            (pred.defined() ? std::string("another shape") : "nothing") +
+                            " instead of p_pred [" + std::to_string(count) + ", " +
+                            std::to_string(N) + ", " + std::to_string(D) + "]");
+    }
+    // Metrics in float64 whatever the predictor's precision.
+    pred = pred.to(torch::kDouble);
+    auto gt = poses.to(torch::kDouble);
+    stl1_sum += stl1(pred, gt, masked.keymask, lengths).sum().item<double>();
+    l1_sum += l1(pred, gt, lengths).sum().item<double>();
+    npss_sum.add(npss_parts(pred, gt, lengths));
+    scores.frames += lengths.sum().item<int64_t>();
+    scores.keyposes += masked.keymask.sum().item<int64_t>();
+  }
+  scores.sequences = static_cast<int64_t>(sequences.size());
+  if (scores.sequences > 0) {
+    scores.stl1 = stl1_sum / static_cast<double>(scores.sequences);
+    scores.l1 = l1_sum / static_cast<double>(scores.sequences);
+    scores.npss = npss_sum.value();
+  }
+  return scores;
+}
+
+}  // namespace aislib::eval
