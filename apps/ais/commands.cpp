@@ -1,5 +1,8 @@
 #include "commands.h"
 
 namespace ais {
-void register_commands(CLI::App& app) { register_inspect(app); }
+void register_commands(CLI::App& app) {
+  register_inspect(app);
+  register_eval(app);
+}
 }  // namespace ais

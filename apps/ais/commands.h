@@ -5,4 +5,5 @@ namespace ais {
 /// Adds every subcommand to the app; each subcommand lives in its own cmd_<name>.cpp.
 void register_commands(CLI::App& app);
 void register_inspect(CLI::App& app);
+void register_eval(CLI::App& app);
 }  // namespace ais
