@@ -23,7 +23,7 @@ namespace aislib::eval {
 /// Vectorised over the batch, the frames and the shifts; the shifts are processed in chunks so
 /// that no intermediate exceeds `max_elements` elements (B × shifts × N × D).
 torch::Tensor stl1(const torch::Tensor& pred, const torch::Tensor& gt, const torch::Tensor& keymask,
-                   const torch::Tensor& lengths = {}, int64_t max_elements = int64_t{1} << 25);
+                   const torch::Tensor& lengths = {}, int64_t max_elements = int64_t{1} << 23);
 
 /// STL1 with the keyposes of every sequence given as sorted index lists (keys[b] ⊂ [0, N_b-1]).
 torch::Tensor stl1(const torch::Tensor& pred, const torch::Tensor& gt,
