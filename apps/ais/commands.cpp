@@ -5,5 +5,6 @@ void register_commands(CLI::App& app) {
   register_inspect(app);
   register_model(app);
   register_train(app);
+  register_eval(app);
 }
 }  // namespace ais

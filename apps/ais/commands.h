@@ -7,4 +7,5 @@ void register_commands(CLI::App& app);
 void register_inspect(CLI::App& app);
 void register_model(CLI::App& app);
 void register_train(CLI::App& app);
+void register_eval(CLI::App& app);
 }  // namespace ais
