@@ -113,7 +113,8 @@ void register_train(CLI::App& app) {
   c->require_subcommand(1);
   show->callback([cargs] {
     namespace train = aislib::train;
-    const auto config = train::load_run_config(cargs->config, cargs->overrides);
+    // An experiment file shows its base config; its `experiment` block is read by `ais run`.
+    const auto config = train::read_run_config(train::load_document(cargs->config, cargs->overrides), {"experiment"});
     std::cout << aislib::config::Document::from_string(train::to_json(config).dump()).dump() << "\n";
   });
 }

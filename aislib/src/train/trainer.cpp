@@ -123,10 +123,10 @@ std::string save_state_bytes(torch::optim::Optimizer& optimizer, const train::Po
                              const TrainingState& st) {
   torch::serialize::OutputArchive archive;
   optimizer.save(archive);
-  if (loss.sigma.defined()) archive.write("loss_sigma", loss.sigma.detach());
-  archive.write("step", torch::tensor(st.step, torch::kLong));
-  archive.write("best_val", torch::tensor(st.best_val, torch::kDouble));
-  archive.write("bad_validations", torch::tensor(st.bad_validations, torch::kLong));
+  if (loss.sigma.defined()) archive.write("aislib_loss_sigma", loss.sigma.detach());
+  archive.write("aislib_step", torch::tensor(st.step, torch::kLong));
+  archive.write("aislib_best_val", torch::tensor(st.best_val, torch::kDouble));
+  archive.write("aislib_bad_validations", torch::tensor(st.bad_validations, torch::kLong));
   std::ostringstream os;
   archive.save_to(os);
   return os.str();
@@ -141,18 +141,19 @@ TrainingState load_state(const std::string& path, torch::optim::Optimizer& optim
   }
   optimizer.load(archive);
   TrainingState st;
-  torch::Tensor t;
+  // A fresh tensor per key: read() into a defined tensor copies into it instead of replacing it.
+  auto read = [&](const char* key) {
+    torch::Tensor t;
+    archive.read(key, t);
+    return t;
+  };
   if (loss.sigma.defined()) {
-    archive.read("loss_sigma", t);
     torch::NoGradGuard g;
-    loss.sigma.copy_(t);
+    loss.sigma.copy_(read("aislib_loss_sigma"));
   }
-  archive.read("step", t);
-  st.step = t.item<int64_t>();
-  archive.read("best_val", t);
-  st.best_val = t.item<double>();
-  archive.read("bad_validations", t);
-  st.bad_validations = t.item<int64_t>();
+  st.step = read("aislib_step").item<int64_t>();
+  st.best_val = read("aislib_best_val").item<double>();
+  st.bad_validations = read("aislib_bad_validations").item<int64_t>();
   return st;
 }
 

@@ -140,7 +140,7 @@ class Document {
   std::shared_ptr<Impl> impl_;
 };
 
-/// Levenshtein distance (for suggestions).
+/// Edit distance with adjacent transpositions (optimal string alignment), for suggestions.
 int edit_distance(const std::string& a, const std::string& b);
 /// The candidate closest to `word` (case-insensitive) if it is close enough to be a plausible
 /// typo (distance <= max(1, |word| / 3), or one is a prefix of the other); "" otherwise.
