@@ -1,5 +1,9 @@
 #include "commands.h"
 
 namespace ais {
-void register_commands(CLI::App& app) { register_inspect(app); }
+void register_commands(CLI::App& app) {
+  register_inspect(app);
+  register_schedule(app);
+  register_generate(app);
+}
 }  // namespace ais

@@ -5,4 +5,6 @@ namespace ais {
 /// Adds every subcommand to the app; each subcommand lives in its own cmd_<name>.cpp.
 void register_commands(CLI::App& app);
 void register_inspect(CLI::App& app);
+void register_schedule(CLI::App& app);
+void register_generate(CLI::App& app);
 }  // namespace ais

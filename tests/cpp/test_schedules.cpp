@@ -4,9 +4,13 @@
 #include <set>
 
 #include "aislib/core/error.h"
+#include "aislib/data/dataset.h"
+#include "aislib/data/synthetic.h"
+#include "aislib/io/curves.h"
 #include "aislib/rig/clip.h"
 #include "aislib/schedules/augmentation.h"
 #include "aislib/schedules/dba.h"
+#include "aislib/schedules/eval_sets.h"
 #include "aislib/schedules/lafan1.h"
 #include "aislib/schedules/production.h"
 #include "aislib/schedules/random.h"
@@ -384,4 +388,83 @@ TEST_CASE("Schedule registry: names, errors, augmentation wrapping", "[schedules
       }
     }
   }
+}
+
+TEST_CASE("Evaluation sets Algo / Rand / Prod from a held-out split", "[schedules]") {
+  data::SyntheticOptions o;
+  o.pose_dim = 80;
+  o.min_frames = 100;
+  o.max_frames = 200;
+  const data::SyntheticCharacter ch(o);
+  std::vector<rig::Clip> clips;
+  for (const auto& c : ch.generate(0.05, 4, 2)) clips.push_back(c.clip);
+  REQUIRE(clips.size() >= 20);
+  const auto split = data::split_by_fraction(clips, 0.05, 1);
+  REQUIRE(!split.test.empty());
+  std::vector<torch::Tensor> train;
+  for (int i : split.train) {
+    train.push_back(
+        rig::make_root_relative(clips[i].pose, clips[i].schema, clips[i].root_controller));
+  }
+  const auto norm = rig::Normalizer::fit(train, ch.schema());
+
+  const auto algo = make_eval_set(EvalSetKind::kAlgo, clips, split.test, &norm);
+  const auto rand = make_eval_set(EvalSetKind::kRand, clips, split.test, &norm);
+  const auto prod = make_eval_set(EvalSetKind::kProd, clips, split.test, &norm);
+  REQUIRE(algo.keys.size() == split.test.size());
+  for (size_t j = 0; j < split.test.size(); ++j) {
+    const auto& clip = clips[split.test[j]];
+    const auto relative = rig::make_root_relative(clip.pose, clip.schema, clip.root_controller);
+    CHECK(algo.keys[j] == dba_keyposes(norm.normalise(relative)));
+    CHECK(prod.keys[j] == clip.production_keys);
+    require_valid(rand.keys[j], clip.num_frames());
+    const double masked = 1.0 - static_cast<double>(rand.keys[j].size()) / clip.num_frames();
+    CHECK(std::abs(masked - 0.9) < 0.01);
+  }
+  CHECK(algo.schedule.rfind("dba(", 0) == 0);
+  CHECK(rand.schedule == "random(ratio=0.9)");
+  // Fixed seed: the same set again, also with the held-out clips listed in another order.
+  CHECK(make_eval_set(EvalSetKind::kRand, clips, split.test, &norm).keys == rand.keys);
+  std::vector<int> reversed(split.test.rbegin(), split.test.rend());
+  const auto rand_rev = make_eval_set(EvalSetKind::kRand, clips, reversed, &norm);
+  CHECK(rand_rev.keys.front() == rand.keys.back());
+  CHECK(parse_eval_set_kind("Prod") == EvalSetKind::kProd);
+  CHECK_THROWS_WITH(parse_eval_set_kind("test"),
+                    "unknown evaluation set 'test' (known: algo, rand, prod)");
+  rig::Clip bare = clips.front();
+  bare.production_keys.clear();
+  CHECK_THROWS_WITH(
+      make_eval_set(EvalSetKind::kProd, {bare}, {0}),
+      "clip '" + bare.name + "' has no production keys (only curve files and generated clips do)");
+}
+
+TEST_CASE("Quaternius curves: production gives the animator's keys; DBA against them",
+          "[schedules]") {
+  const std::string dir = aislib::testing::data_dir() + "/quaternius";
+  data::LoadOptions lo;
+  lo.prefer = "curves";
+  const auto clips = data::load_clips({dir}, lo);
+  REQUIRE(clips.size() == 24);
+  std::vector<torch::Tensor> relative;
+  for (const auto& c : clips) {
+    relative.push_back(rig::make_root_relative(c.pose, c.schema, c.root_controller));
+  }
+  const auto norm = rig::Normalizer::fit(relative, clips.front().schema);
+  ProductionSchedule production;
+  KeyMatch total;
+  for (const auto& c : clips) {
+    INFO(c.source);
+    const auto curves = io::read_curves(c.source);
+    std::vector<int64_t> animator(curves.key_frames.begin(), curves.key_frames.end());
+    Rng rng(0);
+    ScheduleInput input = schedule_input(c, &norm);
+    CHECK(production.select(input, rng) == finalize_keys(animator, c.num_frames()));
+    CHECK(animator.front() == 0);
+    CHECK(animator.back() == c.num_frames() - 1);
+    total += match_keys(dba_keyposes(input.pose), animator, c.num_frames(), 1);
+  }
+  WARN("DBA vs Quaternius animator keys (±1 frame, 24 clips): precision "
+       << total.precision() << " recall " << total.recall() << " (" << total.matched << " of "
+       << total.reference << " keys, " << total.predicted << " DBA keys)");
+  CHECK(total.reference > 0);
 }

@@ -96,20 +96,22 @@ void SyntheticStyle::validate(std::vector<std::string>& errors) const {
   prob("linear_key_prob", linear_key_prob);
   prob("finger_change_prob", finger_change_prob);
   prob("face_change_prob", face_change_prob);
+  prob("slider_change_prob", slider_change_prob);
   prob("ik_switch_prob", ik_switch_prob);
   prob("face_switch_prob", face_switch_prob);
 }
 
 // One list of the fields, used by both JSON directions.
-#define AISLIB_STYLE_FIELDS(X)                                                                \
-  X(gap_min)                                                                                  \
-  X(gap_max) X(long_gap_prob) X(long_gap_mean) X(gap_limit) X(hold_prob) X(hold_scale)        \
-      X(hold_drift) X(pose_variation) X(partial_move_prob) X(travel_prob) X(turn_prob)        \
-          X(snappiness) X(large_move) X(anticipation_prob) X(anticipation) X(overshoot_prob)  \
-              X(overshoot) X(settle_min) X(settle_max) X(breakdown_prob) X(breakdown_min_gap) \
-                  X(breakdown_arc) X(overlap) X(linear_curve_prob) X(constant_curve_prob)     \
-                      X(linear_key_prob) X(finger_change_prob) X(face_change_prob)            \
-                          X(ik_switch_prob) X(face_switch_prob)
+#define AISLIB_STYLE_FIELDS(X)                                                                    \
+  X(gap_min)                                                                                      \
+  X(gap_max)                                                                                      \
+  X(long_gap_prob) X(long_gap_mean) X(gap_limit) X(hold_prob) X(hold_scale) X(hold_drift)         \
+      X(pose_variation) X(partial_move_prob) X(travel_prob) X(turn_prob) X(snappiness)            \
+          X(large_move) X(anticipation_prob) X(anticipation) X(overshoot_prob) X(overshoot)       \
+              X(settle_min) X(settle_max) X(breakdown_prob) X(breakdown_min_gap) X(breakdown_arc) \
+                  X(overlap) X(linear_curve_prob) X(constant_curve_prob) X(linear_key_prob)       \
+                      X(finger_change_prob) X(face_change_prob) X(ik_switch_prob)                 \
+                          X(face_switch_prob)
 
 nlohmann::json SyntheticStyle::to_json() const {
   nlohmann::json j;
@@ -357,6 +359,7 @@ struct SyntheticCharacter::Impl {
   std::vector<std::vector<double>> library;  // [library_size][num_params]
   std::vector<double> half_range;            // per parameter
   std::vector<Group> param_group;            // per parameter
+  std::vector<char> param_slider;            // per parameter: a facial slider (scalar)
 
   explicit Impl(SyntheticOptions o) : options(std::move(o)) {
     options.validate();
@@ -435,6 +438,7 @@ struct SyntheticCharacter::Impl {
       for (int i = 0; i < w; ++i) {
         half_range.push_back(0.5 * (a.hi[i] - a.lo[i]));
         param_group.push_back(a.group);
+        param_slider.push_back(a.kind == AttributeKind::kScalar && a.group == kFace);
       }
       num_params += w;
     }
@@ -545,7 +549,12 @@ struct Planner {
     moves[kFace] = schedules::bernoulli(rng, s.face_change_prob);
     std::vector<double> pose = current;
     for (int p = 0; p < c.num_params; ++p) {
-      if (moves[c.param_group[p]]) pose[p] = target[p];
+      // Facial sliders are keyed sparsely: each takes part in a face change with probability
+      // slider_change_prob.
+      if (moves[c.param_group[p]] &&
+          (!c.param_slider[p] || schedules::bernoulli(rng, s.slider_change_prob))) {
+        pose[p] = target[p];
+      }
     }
     double t[3];
     root_translation(current, t);
@@ -815,12 +824,14 @@ SyntheticClip SyntheticCharacter::Impl::generate(const std::string& name, uint64
           values[i][j] = k.params[param_offset[a] + j];
       }
     }
-    // Runs of identical keys keep only their ends (the curve is flat in between either way).
+    // Runs of identical keys keep only their ends (the curve is flat in between either way). The
+    // Root keeps every key, as animators key the main controller on every pose: so every planned
+    // frame (block or in-between) carries a key.
     std::vector<size_t> keep;
     for (size_t i = 0; i < frames.size(); ++i) {
       const bool same_prev = i > 0 && values[i] == values[i - 1];
       const bool same_next = i + 1 < frames.size() && values[i] == values[i + 1];
-      if (!(same_prev && same_next)) keep.push_back(i);
+      if (spec.group == kRoot || !(same_prev && same_next)) keep.push_back(i);
     }
     std::vector<io::KeyInterpolation> interp(keep.size(), family);
     if (family == io::KeyInterpolation::kBezier) {

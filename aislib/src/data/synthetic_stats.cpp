@@ -83,4 +83,23 @@ StyleStatistics style_statistics(const std::vector<rig::Clip>& clips,
   return st;
 }
 
+std::string format_style_statistics(const StyleStatistics& st,
+                                    const StyleStatisticsOptions& options) {
+  std::string out;
+  out += fmt::format("  clips {}, frames {}, keyposes {} (with each clip's first and last frame)\n",
+                     st.clips, st.frames, st.block_keys);
+  out += fmt::format("  mean block gap {:.2f} frames; gaps of 5-10 frames: {:.1f}%\n",
+                     st.mean_block_gap, 100 * st.gap_5_10_share);
+  out += fmt::format("  held frames (pose speed <= {} x mean speed): {:.1f}%\n",
+                     options.held_threshold, 100 * st.held_fraction);
+  out += fmt::format(
+      "  outside the [prev, next] keypose range (by > {}): {:.1f}% of in-between frames, {:.2f}% "
+      "of their values\n",
+      options.outside_tolerance, 100 * st.outside_frames, 100 * st.outside_values);
+  if (st.keys_per_block_key > 0) {
+    out += fmt::format("  keyed frames per keypose: {:.2f}\n", st.keys_per_block_key);
+  }
+  return out;
+}
+
 }  // namespace aislib::data

@@ -57,6 +57,7 @@ struct SyntheticStyle {
   // --- parts that change less often, discrete attributes ---
   double finger_change_prob = 0.5;  ///< per hand per block pose
   double face_change_prob = 0.6;    ///< per block pose
+  double slider_change_prob = 0.3;  ///< per facial slider when the face changes
   double ik_switch_prob = 0.05;     ///< per limb per block pose: FK/IK switch flips
   double face_switch_prob = 0.3;    ///< per block pose: the mouth selector changes
 
@@ -175,5 +176,9 @@ struct StyleStatisticsOptions {
 StyleStatistics style_statistics(const std::vector<rig::Clip>& clips,
                                  const std::vector<std::vector<int64_t>>& all_keys = {},
                                  const StyleStatisticsOptions& options = {});
+
+/// Multi-line human-readable report of the statistics (used by the CLI).
+std::string format_style_statistics(const StyleStatistics& stats,
+                                    const StyleStatisticsOptions& options = {});
 
 }  // namespace aislib::data
