@@ -51,8 +51,8 @@ std::vector<aislib::rig::Clip> load(const ScheduleArgs& args) {
 }
 
 void run_schedule(const ScheduleArgs& args) {
+  const auto schedule = sch::make_schedule(args.schedule);  // option errors before any loading
   const auto clips = load(args);
-  const auto schedule = sch::make_schedule(args.schedule);
   bool shared = true;
   for (const auto& c : clips) shared = shared && c.schema == clips.front().schema;
   auto fit = [](const std::vector<const aislib::rig::Clip*>& group) {

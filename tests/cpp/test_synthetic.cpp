@@ -190,7 +190,17 @@ TEST_CASE("Synthetic dataset: write and read back gives the same dense sequence"
   const auto plain = rig::clip_from_curves(continuous_only(curves));
   CHECK(plain.schema.pose_dim() == 596);
   CHECK(torch::allclose(plain.pose, clips[0].clip.pose, 0, 1e-6));
+  // Same seed, written again: byte-identical files.
+  const std::string again = temp_dir("roundtrip_again");
+  write_synthetic_dataset(again, ch.generate(0.01, 5, 1), ch.options(), 5, 1);
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    const auto name = entry.path().filename().string();
+    INFO(name);
+    CHECK(core::read_text_file(entry.path().string()) ==
+          core::read_text_file((std::filesystem::path(again) / name).string()));
+  }
   std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(again);
 }
 
 TEST_CASE("Synthetic style statistics: holds, overshoot, block gaps", "[synthetic]") {
