@@ -925,42 +925,8 @@ std::vector<SyntheticClip> SyntheticCharacter::generate(double hours, uint64_t s
 }
 
 rig::Clip synthetic_clip_from_curves(const io::CurveClip& curves, const rig::RigSchema& schema) {
-  // Custom properties that the schema declares discrete are not continuous curves.
-  std::map<std::string, int> discrete_index;
-  for (const auto& d : schema.discrete_slots()) {
-    const auto& ctrl = schema.controllers()[d.controller];
-    discrete_index["pose.bones[\"" + ctrl.name + "\"][\"" + ctrl.attributes[d.attribute].name +
-                   "\"]"] = d.index;
-  }
-  io::CurveClip continuous;
-  continuous.name = curves.name;
-  continuous.source = curves.source;
-  continuous.source_blend = curves.source_blend;
-  continuous.fps = curves.fps;
-  continuous.frame_start = curves.frame_start;
-  continuous.frame_end = curves.frame_end;
-  continuous.key_frames = curves.key_frames;
-  std::vector<std::pair<int, const io::FCurve*>> discrete;
-  for (const auto& c : curves.curves) {
-    auto it = discrete_index.find(c.data_path);
-    if (it != discrete_index.end()) {
-      discrete.emplace_back(it->second, &c);
-    } else {
-      continuous.curves.push_back(c);
-    }
-  }
-  rig::Clip clip = rig::clip_from_curves(continuous, &schema);
-  const int64_t n = clip.num_frames();
-  clip.discrete = torch::zeros({n, schema.discrete_dim()}, torch::kLong);
-  auto acc = clip.discrete.accessor<int64_t, 2>();
-  for (const auto& [index, curve] : discrete) {
-    for (int64_t f = 0; f < n; ++f) {
-      acc[f][index] = std::llround(curve->evaluate(static_cast<double>(curves.frame_start + f)));
-    }
-  }
-  clip.production_keys.assign(curves.key_frames.begin(), curves.key_frames.end());
-  clip.root_controller = schema.find_controller("Root");
-  return clip;
+  // rig::clip_from_curves carries discrete custom properties and finds "Root" itself.
+  return rig::clip_from_curves(curves, &schema);
 }
 
 }  // namespace aislib::data

@@ -1,6 +1,7 @@
 #include "aislib/rig/clip.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -345,7 +346,22 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
   // Rotations are gathered as quaternions (4 values) or Euler XYZ (3) and converted after.
   std::map<int, std::vector<double>> rotation_values;  // slice offset -> [N, 4]
   std::map<int, bool> rotation_is_euler;
+  // Custom properties the schema declares discrete (FK/IK switches, selectors) are stepped
+  // integer curves: evaluated, rounded, and carried beside p.
+  std::map<std::string, int> discrete_index;
+  for (const auto& d : clip.schema.discrete_slots()) {
+    const auto& ctrl = clip.schema.controllers()[d.controller];
+    discrete_index["pose.bones[\"" + ctrl.name + "\"][\"" + ctrl.attributes[d.attribute].name + "\"]"] = d.index;
+  }
+  clip.discrete = torch::zeros({N, clip.schema.discrete_dim()}, torch::kLong);
+  auto discrete = clip.discrete.accessor<int64_t, 2>();
   for (const auto& c : curves.curves) {
+    if (auto it = discrete_index.find(c.data_path); it != discrete_index.end()) {
+      for (int64_t f = 0; f < N; ++f) {
+        discrete[f][it->second] = std::llround(c.evaluate(static_cast<double>(curves.frame_start + f)));
+      }
+      continue;
+    }
     const auto t = parse_data_path(c.data_path);
     const auto attr = attribute_for(t);
     const int ci = clip.schema.find_controller(t.bone);
@@ -401,12 +417,21 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
   }
   check_finite(pose, curves.source);
   clip.pose = pose.to(torch::kFloat);
-  clip.discrete = torch::zeros({N, clip.schema.discrete_dim()}, torch::kLong);
   for (int f : curves.key_frames) clip.production_keys.push_back(f);
+  // The root: a controller named "root" (any case) with a translation, else the first one with
+  // a translation (controllers are sorted by name, so a rig without "Root" gets an arbitrary one).
   for (int c = 0; c < static_cast<int>(clip.schema.controllers().size()); ++c) {
-    for (const auto& a : clip.schema.controllers()[c].attributes) {
-      if (a.kind == AttributeKind::kTranslation && clip.root_controller < 0) clip.root_controller = c;
+    const auto& ctrl = clip.schema.controllers()[c];
+    const bool translates = std::any_of(ctrl.attributes.begin(), ctrl.attributes.end(),
+                                        [](const Attribute& a) { return a.kind == AttributeKind::kTranslation; });
+    if (!translates) continue;
+    std::string lower = ctrl.name;
+    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char ch) { return std::tolower(ch); });
+    if (lower == "root") {
+      clip.root_controller = c;
+      break;
     }
+    if (clip.root_controller < 0) clip.root_controller = c;
   }
   return clip;
 }

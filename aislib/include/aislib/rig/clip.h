@@ -75,7 +75,8 @@ torch::Tensor joint_positions(const Clip& clip);
 class Normalizer {
  public:
   Normalizer() = default;
-  /// Fits on training clips, each made root-relative first (see make_root_relative).
+  /// Fits on training poses [..., D]; callers make each window root-relative first (see
+  /// make_root_relative), as the statistics are of what the network sees.
   static Normalizer fit(const std::vector<torch::Tensor>& training_poses, const RigSchema& schema,
                         double min_std = 1e-4);
   torch::Tensor normalise(const torch::Tensor& pose) const;    ///< [..., D]
