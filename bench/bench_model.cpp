@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
 
   torch::manual_seed(0);
   auto model = aislib::models::build_model(config, schema);
-  aislib::train::PoseLoss loss(aislib::train::PoseLossOptions(d));
+  aislib::train::PoseLoss loss{aislib::train::PoseLossOptions(d)};
 
   auto poses = torch::rand({batch, frames, d}) * 2 - 1;
   for (int offset : schema.rotation_offsets()) {

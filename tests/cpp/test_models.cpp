@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "aislib/geometry/rotations.h"
+#include "aislib/models/bilstm_encoder.h"
 #include "aislib/models/builder.h"
 #include "aislib/models/checkpoint.h"
 #include "aislib/models/direct_head.h"
@@ -345,6 +346,39 @@ TEST_CASE("a sequence predicts the same alone or padded beside a longer one", "[
   }
 }
 
+TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same weights",
+          "[models]") {
+  torch::manual_seed(14);
+  const int64_t in = 7, hidden = 5, layers = 2;
+  models::BiLstmEncoder ours(models::BiLstmEncoderOptions(in).hidden(hidden).layers(layers));
+  torch::nn::LSTM reference(
+      torch::nn::LSTMOptions(in, hidden).num_layers(layers).bidirectional(true).batch_first(true));
+  {
+    torch::NoGradGuard g;
+    auto ref = reference->named_parameters();
+    for (int64_t l = 0; l < layers; ++l) {
+      for (const auto* dir : {"", "_reverse"}) {
+        auto& list = std::string(dir).empty() ? ours->forward_lstm : ours->backward_lstm;
+        auto mine = list[l]->named_parameters();
+        for (const auto* w : {"weight_ih", "weight_hh", "bias_ih", "bias_hh"}) {
+          mine[std::string(w) + "_l0"].copy_(ref[std::string(w) + "_l" + std::to_string(l) + dir]);
+        }
+      }
+    }
+  }
+  auto x = torch::randn({3, 9, in});
+  auto lengths = torch::tensor({9, 4, 6}, torch::kLong);
+  x[1].narrow(0, 4, 5).fill_(1e3);  // padding garbage
+  x[2].narrow(0, 6, 3).fill_(-1e3);
+  auto packed = torch::nn::utils::rnn::pack_padded_sequence(x, lengths, true, false);
+  auto want = std::get<0>(torch::nn::utils::rnn::pad_packed_sequence(
+      std::get<0>(reference->forward_with_packed_input(packed)), true, 0.0, 9));
+  auto got = ours->forward(x, lengths);
+  CHECK((got - want).abs().max().item<float>() <= 1e-6);
+  CHECK(
+      models::reverse_within_lengths(models::reverse_within_lengths(x, lengths), lengths).equal(x));
+}
+
 TEST_CASE("encoders pass their shape checks and the transformer refuses over-long sequences",
           "[models]") {
   const auto schema = tiny_schema();
@@ -400,8 +434,8 @@ TEST_CASE("checkpoints: normaliser, metadata, mismatched shapes, corruption", "[
     auto other = models::build_model(bigger, schema);
     CHECK_THROWS_WITH(models::load_weights(path, *other),
                       "checkpoint " + path +
-                          ": parameter 'encoder.lstm.weight_ih_l0' has shape [32, 13] in the "
-                          "checkpoint but [64, 13] in the model");
+                          ": parameter 'encoder.forward_lstm.0.weight_ih_l0' has shape [32, 13] "
+                          "in the checkpoint but [64, 13] in the model");
     auto deeper = config;
     deeper.head.mlp.depth = 3;
     auto other2 = models::build_model(deeper, schema);
@@ -414,7 +448,7 @@ TEST_CASE("checkpoints: normaliser, metadata, mismatched shapes, corruption", "[
     bigger.encoder.bilstm.hidden = 16;
     CHECK_THROWS_WITH(
         models::save_checkpoint(temp_path("bad.ckpt"), *model, bigger, schema),
-        Catch::Contains("does not match its config (at 'encoder.lstm.weight_ih_l0')"));
+        Catch::Contains("does not match its config (at 'encoder.forward_lstm.0.weight_ih_l0')"));
   }
   SECTION("a flipped byte fails the checksum, naming the file") {
     std::string bytes;
@@ -471,9 +505,12 @@ TEST_CASE("summary lists every submodule with its parameter count", "[models]") 
   CHECK(models::count_parameters(*model->encoder) == lstm);
   CHECK(models::count_parameters(*model->head) == 3 * 476);
   CHECK_THAT(text, Catch::Contains("Model(encoder=bilstm, head=ais, enforce_keyposes=true)"));
-  CHECK_THAT(text, Catch::Matches("(.|\n)*\nencoder +" + std::to_string(lstm) + "\n(.|\n)*"));
-  CHECK_THAT(text, Catch::Matches("(.|\n)*\n  mlp_beta +476\n(.|\n)*"));
-  CHECK_THAT(text, Catch::Matches("(.|\n)*\ntotal +" + std::to_string(lstm + 3 * 476) + "\n"));
+  CHECK_THAT(text, Catch::Contains("AisHead(H=16, D=12 with 1 6D blocks, mlp: depth=2, width=16"));
+  CHECK_THAT(text, Catch::Matches("(.|\n)*\nencoder +3,136\n  forward_lstm.0 +736\n  "
+                                  "forward_lstm.1 +832\n  backward_lstm.0 +736\n(.|\n)*"));
+  CHECK_THAT(text, Catch::Matches(
+                       "(.|\n)*\n  mlp_beta +476\n    layers.0 +272\n    layers.1 +204\n(.|\n)*"));
+  CHECK_THAT(text, Catch::Matches("(.|\n)*\ntotal +4,564\n"));
 }
 
 TEST_CASE("to_valid_rotations orthonormalises 6D blocks only", "[models]") {

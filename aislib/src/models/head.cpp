@@ -33,6 +33,14 @@ MlpOptions head_mlp_options(const HeadOptions& options) {
       .dropout(options.mlp_dropout());
 }
 
+void print_head(std::ostream& stream, const std::string& name, const HeadOptions& options) {
+  stream << name << "(H=" << options.hidden_dim() << ", D=" << options.layout().pose_dim << " with "
+         << options.layout().rotation_offsets.size()
+         << " 6D blocks, mlp: depth=" << options.mlp_depth() << ", width=" << options.mlp_width()
+         << ", activation=" << options.mlp_activation() << ", dropout=" << options.mlp_dropout()
+         << ")";
+}
+
 torch::Tensor lerp_keyposes(const torch::Tensor& p_prev, const torch::Tensor& p_next,
                             const torch::Tensor& a) {
   return p_prev + a * (p_next - p_prev);

@@ -1,6 +1,7 @@
 #include "aislib/models/model.h"
 
 #include <fmt/format.h>
+#include <torch/nn/modules/container/modulelist.h>
 
 #include <sstream>
 #include <stdexcept>
@@ -76,31 +77,48 @@ int64_t count_parameters(const torch::nn::Module& module) {
 }
 
 namespace {
+
+std::string group_digits(int64_t n) {
+  std::string digits = std::to_string(n), out;
+  for (size_t i = 0; i < digits.size(); ++i) {
+    if (i > 0 && (digits.size() - i) % 3 == 0) out += ',';
+    out += digits[i];
+  }
+  return out;
+}
+
+// One row per submodule that holds parameters; a list's items appear as "<list>.<i>" directly
+// under the list's owner.
 void add_rows(const torch::nn::Module& module, const std::string& name, int depth,
               std::vector<std::pair<std::string, int64_t>>& rows) {
-  rows.emplace_back(std::string(2 * depth, ' ') + name, count_parameters(module));
+  const int64_t count = count_parameters(module);
+  if (count == 0) return;
+  if (dynamic_cast<const torch::nn::ModuleListImpl*>(&module) != nullptr) {
+    for (const auto& item : module.named_children()) {
+      add_rows(*item.value(), name + "." + item.key(), depth, rows);
+    }
+    return;
+  }
+  rows.emplace_back(std::string(2 * depth, ' ') + name, count);
   for (const auto& child : module.named_children()) {
     add_rows(*child.value(), child.key(), depth + 1, rows);
   }
 }
+
 }  // namespace
 
 std::string summarize(const ModelImpl& model) {
   std::ostringstream os;
-  model.pretty_print(os);
-  os << "\n";
-  for (const auto& child : model.named_children()) {
-    os << "  (" << child.key() << "): ";
-    child.value()->pretty_print(os);
-    os << "\n";
-  }
+  os << model << "\n";  // torch prints the module tree through each module's pretty_print
   std::vector<std::pair<std::string, int64_t>> rows;
   for (const auto& child : model.named_children()) add_rows(*child.value(), child.key(), 0, rows);
   size_t width = 9;
   for (const auto& r : rows) width = std::max(width, r.first.size());
   os << "\n" << fmt::format("{:<{}}  {:>12}\n", "submodule", width, "parameters");
-  for (const auto& [name, count] : rows) os << fmt::format("{:<{}}  {:>12}\n", name, width, count);
-  os << fmt::format("{:<{}}  {:>12}\n", "total", width, count_parameters(model));
+  for (const auto& [name, count] : rows) {
+    os << fmt::format("{:<{}}  {:>12}\n", name, width, group_digits(count));
+  }
+  os << fmt::format("{:<{}}  {:>12}\n", "total", width, group_digits(count_parameters(model)));
   return os.str();
 }
 

@@ -15,6 +15,7 @@ class AisHeadImpl : public Head {
  public:
   explicit AisHeadImpl(const HeadOptions& options);
   ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  void pretty_print(std::ostream& stream) const override { print_head(stream, "AisHead", options); }
   std::string name() const override { return "ais"; }
 
   HeadOptions options;

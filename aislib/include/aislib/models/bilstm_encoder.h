@@ -2,6 +2,7 @@
 // The paper's multi-layer bidirectional LSTM encoder: h = BiLSTM(S0), H = 2 * hidden.
 
 #include <torch/arg.h>
+#include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/modules/rnn.h>
 #include <torch/nn/pimpl.h>
@@ -24,8 +25,12 @@ struct BiLstmEncoderOptions {
   TORCH_ARG(int64_t, input_projection) = 0;
 };
 
-/// Sequences are packed (pack_padded_sequence), so padded frames are never read by the LSTM in
-/// either direction: the backward pass of each sequence starts at its own last real frame.
+/// Each layer runs one unidirectional LSTM per direction. The forward LSTM reads frames
+/// 0, 1, ...; the backward LSTM reads each sequence reversed within its own length
+/// (len-1, ..., 0, then the padding). Both are causal, so every real frame's state depends on real
+/// frames only: padding never influences real frames in either direction, exactly as with
+/// pack_padded_sequence (checked against torch's packed bidirectional LSTM in the tests), but
+/// without the packed path, whose CPU backward pass is an order of magnitude slower.
 class BiLstmEncoderImpl : public Encoder {
  public:
   explicit BiLstmEncoderImpl(const BiLstmEncoderOptions& options);
@@ -35,11 +40,17 @@ class BiLstmEncoderImpl : public Encoder {
   void pretty_print(std::ostream& stream) const override;
 
   BiLstmEncoderOptions options;
+  /// Layer l's LSTMs, one direction each (1 layer, unidirectional, batch-first).
+  torch::nn::ModuleList forward_lstm{nullptr};
+  torch::nn::ModuleList backward_lstm{nullptr};
 
  private:
   torch::nn::Linear projection_{nullptr};
-  torch::nn::LSTM lstm_{nullptr};
 };
 TORCH_MODULE(BiLstmEncoder);
+
+/// Reverses every sequence of x [B, N, F] within its length (frame t < len goes to len-1-t);
+/// padding frames stay in place. Its own inverse.
+torch::Tensor reverse_within_lengths(const torch::Tensor& x, const torch::Tensor& lengths);
 
 }  // namespace aislib::models

@@ -12,6 +12,9 @@ class DirectHeadImpl : public Head {
  public:
   explicit DirectHeadImpl(const HeadOptions& options);
   ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  void pretty_print(std::ostream& stream) const override {
+    print_head(stream, "DirectHead", options);
+  }
   std::string name() const override { return "direct"; }
 
   HeadOptions options;

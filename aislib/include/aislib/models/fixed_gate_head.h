@@ -13,6 +13,9 @@ class FixedGateHeadImpl : public Head {
  public:
   explicit FixedGateHeadImpl(const HeadOptions& options);
   ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  void pretty_print(std::ostream& stream) const override {
+    print_head(stream, "FixedGateHead", options);
+  }
   std::string name() const override { return "fixed_gate"; }
 
   HeadOptions options;

@@ -5,6 +5,7 @@
 #include <torch/arg.h>
 #include <torch/nn/module.h>
 
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,9 @@ class Head : public torch::nn::Module {
 
 /// The options of one of the head's MLPs: H -> D with the shared depth, width, activation.
 MlpOptions head_mlp_options(const HeadOptions& options);
+
+/// "<Name>(H=.., D=.. with R 6D blocks, mlp: depth=.., width=.., activation=.., dropout=..)".
+void print_head(std::ostream& stream, const std::string& name, const HeadOptions& options);
 
 /// p_prev + a * (p_next - p_prev): the paper's (1 - a) p_prev + a p_next, written so that it is
 /// exactly p_prev where p_prev == p_next (at keyposes), whatever a. a broadcasts ([B,N,D] or

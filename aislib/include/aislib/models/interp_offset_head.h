@@ -12,6 +12,9 @@ class InterpOffsetHeadImpl : public Head {
  public:
   explicit InterpOffsetHeadImpl(const HeadOptions& options);
   ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  void pretty_print(std::ostream& stream) const override {
+    print_head(stream, "InterpOffsetHead", options);
+  }
   std::string name() const override { return "interp_offset"; }
 
   HeadOptions options;

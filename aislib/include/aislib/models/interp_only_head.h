@@ -12,6 +12,9 @@ class InterpOnlyHeadImpl : public Head {
  public:
   explicit InterpOnlyHeadImpl(const HeadOptions& options);
   ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  void pretty_print(std::ostream& stream) const override {
+    print_head(stream, "InterpOnlyHead", options);
+  }
   std::string name() const override { return "interp_only"; }
 
   HeadOptions options;

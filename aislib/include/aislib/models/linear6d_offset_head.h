@@ -14,6 +14,9 @@ class Linear6dOffsetHeadImpl : public Head {
  public:
   explicit Linear6dOffsetHeadImpl(const HeadOptions& options);
   ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  void pretty_print(std::ostream& stream) const override {
+    print_head(stream, "Linear6dOffsetHead", options);
+  }
   std::string name() const override { return "linear6d_offset"; }
 
   HeadOptions options;

@@ -12,6 +12,9 @@ class PreviousOffsetHeadImpl : public Head {
  public:
   explicit PreviousOffsetHeadImpl(const HeadOptions& options);
   ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  void pretty_print(std::ostream& stream) const override {
+    print_head(stream, "PreviousOffsetHead", options);
+  }
   std::string name() const override { return "previous_offset"; }
 
   HeadOptions options;

@@ -18,6 +18,9 @@ class SlerpOffsetHeadImpl : public Head {
  public:
   explicit SlerpOffsetHeadImpl(const HeadOptions& options);
   ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) override;
+  void pretty_print(std::ostream& stream) const override {
+    print_head(stream, "SlerpOffsetHead", options);
+  }
   std::string name() const override { return "slerp_offset"; }
 
   HeadOptions options;
