@@ -2,6 +2,7 @@
 // 16, 224 frames, D = 596, 2 layers of 256 units per direction).
 //   bench_model [--batch 16] [--frames 224] [--encoder bilstm] [--head ais] [--threads 0]
 #include <fmt/format.h>
+#include <malloc.h>
 #include <torch/torch.h>
 
 #include <CLI/CLI.hpp>
@@ -45,6 +46,7 @@ int main(int argc, char** argv) {
   int64_t hidden = 256, layers = 2;
   std::string encoder = "bilstm", head = "ais";
   int warmup = 2, iters = 10, threads = 0;
+  bool default_malloc = false;
   app.add_option("--batch", batch, "sequences per batch");
   app.add_option("--frames", frames, "frames per sequence");
   app.add_option("--rotations", rotations, "6D blocks in the synthetic rig (default D = 596)");
@@ -57,7 +59,18 @@ int main(int argc, char** argv) {
   app.add_option("--warmup", warmup, "untimed iterations");
   app.add_option("--iters", iters, "timed iterations")->check(CLI::PositiveNumber);
   app.add_option("--threads", threads, "torch intra-op threads (0: torch default)");
+  app.add_flag("--default-malloc", default_malloc,
+               "keep glibc's default allocator settings (see docs/models.md: with them the "
+               "backward pass spends most of its time in page faults)");
   CLI11_PARSE(app, argc, argv);
+  if (!default_malloc) {
+    // glibc returns freed heap tops and mid-sized blocks to the OS after every step, so each
+    // backward pass re-faults gigabytes of pages. Keep them: big blocks only above 32 MiB are
+    // mmap'ed, and the heap is trimmed only beyond 1 GiB of free top.
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    mallopt(M_TOP_PAD, 64 << 20);
+  }
   if (threads > 0) torch::set_num_threads(threads);
 
   aislib::config::ModelConfig config;
@@ -104,11 +117,11 @@ int main(int argc, char** argv) {
 
   std::cout << fmt::format(
       "model: encoder={} head={} D={} hidden={}x2 layers={} parameters={}\n"
-      "input: batch={} frames={}  torch threads={}  warmup={} iters={}\n"
+      "input: batch={} frames={}  torch threads={}  warmup={} iters={}  allocator={}\n"
       "forward (no grad):  median {:.1f} ms  mean {:.1f} ms  min {:.1f} ms\n"
       "forward+backward:   median {:.1f} ms  mean {:.1f} ms  min {:.1f} ms\n",
       encoder, head, d, hidden, layers, aislib::models::count_parameters(*model), batch, frames,
-      torch::get_num_threads(), warmup, iters, f.median_ms, f.mean_ms, f.min_ms, fb.median_ms,
-      fb.mean_ms, fb.min_ms);
+      torch::get_num_threads(), warmup, iters, default_malloc ? "glibc default" : "tuned",
+      f.median_ms, f.mean_ms, f.min_ms, fb.median_ms, fb.mean_ms, fb.min_ms);
   return 0;
 }
