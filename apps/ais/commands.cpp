@@ -3,6 +3,8 @@
 namespace ais {
 void register_commands(CLI::App& app) {
   register_inspect(app);
+  register_schedule(app);
+  register_generate(app);
   register_model(app);
 }
 }  // namespace ais
