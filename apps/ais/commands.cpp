@@ -5,5 +5,6 @@ void register_commands(CLI::App& app) {
   register_inspect(app);
   register_schedule(app);
   register_generate(app);
+  register_model(app);
 }
 }  // namespace ais

@@ -7,4 +7,5 @@ void register_commands(CLI::App& app);
 void register_inspect(CLI::App& app);
 void register_schedule(CLI::App& app);
 void register_generate(CLI::App& app);
+void register_model(CLI::App& app);
 }  // namespace ais
