@@ -190,7 +190,17 @@ TEST_CASE("Synthetic dataset: write and read back gives the same dense sequence"
   const auto plain = rig::clip_from_curves(continuous_only(curves));
   CHECK(plain.schema.pose_dim() == 596);
   CHECK(torch::allclose(plain.pose, clips[0].clip.pose, 0, 1e-6));
+  // Same seed, written again: byte-identical files.
+  const std::string again = temp_dir("roundtrip_again");
+  write_synthetic_dataset(again, ch.generate(0.01, 5, 1), ch.options(), 5, 1);
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    const auto name = entry.path().filename().string();
+    INFO(name);
+    CHECK(core::read_text_file(entry.path().string()) ==
+          core::read_text_file((std::filesystem::path(again) / name).string()));
+  }
   std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(again);
 }
 
 TEST_CASE("Synthetic style statistics: holds, overshoot, block gaps", "[synthetic]") {
@@ -240,4 +250,19 @@ TEST_CASE("DBA recovers the true block keys of generated clips", "[synthetic]") 
   WARN("DBA vs block keys (±1 frame): precision " << total.precision() << " recall "
                                                   << total.recall());
   CHECK(total.recall() >= 0.7);
+}
+
+// Hidden (run with "[synthetic-bench]"): the throughput target, one hour at D = 596 on
+// two threads in under a minute.
+TEST_CASE("Synthetic: one hour at D = 596 in under 60 s on 2 threads", "[.][synthetic-bench]") {
+  const SyntheticCharacter ch;
+  const auto start = std::chrono::steady_clock::now();
+  const auto clips = ch.generate(1.0, 1, 2);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  int64_t frames = 0;
+  for (const auto& c : clips) frames += c.clip.num_frames();
+  WARN(clips.size() << " clips, " << frames << " frames in " << seconds << " s");
+  CHECK(frames >= 24 * 3600);
+  CHECK(seconds < 60);
 }
