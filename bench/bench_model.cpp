@@ -11,6 +11,7 @@
 #include <iostream>
 #include <vector>
 
+#include "aislib/core/files.h"
 #include "aislib/geometry/rotations.h"
 #include "aislib/models/builder.h"
 #include "aislib/rig/masking.h"
@@ -67,9 +68,7 @@ int main(int argc, char** argv) {
     // glibc returns freed heap tops and mid-sized blocks to the OS after every step, so each
     // backward pass re-faults gigabytes of pages. Keep them: big blocks only above 32 MiB are
     // mmap'ed, and the heap is trimmed only beyond 1 GiB of free top.
-    mallopt(M_MMAP_THRESHOLD, 32 << 20);
-    mallopt(M_TRIM_THRESHOLD, 1 << 30);
-    mallopt(M_TOP_PAD, 64 << 20);
+    aislib::core::tune_allocator();
   }
   if (threads > 0) torch::set_num_threads(threads);
 

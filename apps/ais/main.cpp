@@ -4,10 +4,12 @@
 #include <iostream>
 
 #include "aislib/core/error.h"
+#include "aislib/core/files.h"
 #include "aislib/core/logging.h"
 #include "commands.h"
 
 int main(int argc, char** argv) {
+  aislib::core::tune_allocator();
   CLI::App app{"aislib: neural motion in-betweening of keyframe animation (AIS-BiLSTM)"};
   app.require_subcommand(1);
   std::string log_level;
@@ -20,9 +22,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    // Also CLI::RuntimeError, which subcommands throw to exit with a code (130 when interrupted).
     return app.exit(e);
-  } catch (const CLI::RuntimeError& e) {
-    return e.get_exit_code();
+
   } catch (const aislib::core::Error& e) {
     std::cerr << "error: " << e.what() << "\n";
     return static_cast<int>(e.error_class());

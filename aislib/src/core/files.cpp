@@ -73,3 +73,14 @@ void replace_symlink(const std::string& link, const std::string& target) {
 }
 
 }  // namespace aislib::core
+
+#include <malloc.h>
+
+namespace aislib::core {
+void tune_allocator() {
+  // All three together: one alone made it worse in bench_model.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_TOP_PAD, 64 << 20);
+}
+}  // namespace aislib::core

@@ -19,6 +19,7 @@
 #include "aislib/core/logging.h"
 #include "aislib/eval/metrics.h"
 #include "aislib/models/checkpoint.h"
+#include "aislib/schedules/eval_sets.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/train/trainer.h"
 
@@ -31,20 +32,6 @@ namespace {
 std::string run_dir_of(const ExperimentOptions& o, const ExperimentSpec& spec, const std::string& variant,
                        uint64_t seed) {
   return (fs::path(o.runs_dir) / spec.name / spec.scale / variant / ("seed" + std::to_string(seed))).string();
-}
-
-/// Keyposes of one window for an evaluation set.
-std::vector<int64_t> eval_keys(const schedules::Schedule& schedule, const torch::Tensor& pose,
-                               const rig::Clip& clip, int64_t start, int64_t len, schedules::Rng& rng) {
-  schedules::ScheduleInput input;
-  input.pose = pose;
-  rig::Clip view;
-  if (!clip.production_keys.empty()) {
-    view.pose = pose;
-    view.production_keys = window_production_keys(clip, start, len);
-    input.clip = &view;
-  }
-  return schedule.select(input, rng);
 }
 
 int spawn_and_wait_any(std::vector<pid_t>& running) {
@@ -142,75 +129,36 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
   return spec;
 }
 
-std::vector<EvalSet> build_eval_sets(const RunConfig& config, const PreparedData& data) {
-  bool has_production = false;
-  for (int c : data.test) has_production |= !data.clips[c].production_keys.empty();
-  std::vector<EvalSet> out;
+std::vector<EvalSetData> build_eval_sets(const RunConfig& config, const PreparedData& data) {
+  std::vector<EvalSetData> out;
   for (const auto& name : config.eval.sets) {
-    schedules::ScheduleOptions so = config.schedule;
-    so.augmentation = 0;
-    if (name == "algo") {
-      so.name = "dba";
-    } else if (name == "rand") {
-      so.name = "random";
-      so.ratio = config.eval.rand_ratio;
-    } else {
-      if (!has_production) {
-        core::log_warn("the test clips have no production keys: the prod set is left out");
-        continue;
-      }
-      so.name = "production";
+    const auto kind = schedules::parse_eval_set_kind(name);
+    if (kind == schedules::EvalSetKind::kProd &&
+        std::any_of(data.test.begin(), data.test.end(), [&](int c) { return data.clips[c].production_keys.empty(); })) {
+      core::log_warn("some test clips have no production keys: the prod set is left out");
+      continue;
     }
-    auto schedule = schedules::make_schedule(so);
-    schedules::Rng rng(schedules::derive_seed(config.eval.seed, std::hash<std::string>{}(name) & 0xffff));
-    EvalSet set;
-    set.name = name;
-    std::vector<torch::Tensor> poses;
-    std::vector<std::vector<int64_t>> keys;
-    auto flush = [&] {
-      if (poses.empty()) return;
-      set.batches.push_back(collate(poses, keys));
-      poses.clear();
-      keys.clear();
-    };
-    const int64_t L = config.data.eval_window;
-    for (int clip : data.test) {
-      const auto& c = data.clips[clip];
-      const int64_t n = c.num_frames();
-      for (int64_t s = 0; s == 0 || s + L <= n; s += config.data.eval_stride) {
-        const int64_t len = std::min(L, n - s);
-        if (len < 2) break;
-        auto pose = window_pose(data, clip, s, len);
-        keys.push_back(eval_keys(*schedule, pose, c, s, len, rng));
-        poses.push_back(pose);
-        ++set.windows;
-        if (static_cast<int64_t>(poses.size()) == config.eval.batch_size) flush();
-        if (len < L) break;
-      }
+    schedules::EvalSetOptions options;
+    options.dba = config.schedule.dba;
+    options.ratio = config.eval.rand_ratio;
+    options.seed = config.eval.seed;
+    const auto set = schedules::make_eval_set(kind, data.clips, data.test, &data.normalizer, options);
+    EvalSetData d;
+    d.name = name;
+    for (size_t i = 0; i < set.clips.size(); ++i) {
+      const auto& clip = data.clips[set.clips[i]];
+      d.sequences.push_back({clip.name, window_pose(data, set.clips[i], 0, clip.num_frames()), set.keys[i]});
     }
-    flush();
-    out.push_back(std::move(set));
+    out.push_back(std::move(d));
   }
   return out;
 }
 
-SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema, const EvalSet& set) {
-  torch::NoGradGuard no_grad;
-  double stl1 = 0, l1 = 0;
-  int64_t count = 0;
-  eval::NpssAccumulator npss;
-  for (const auto& b : set.batches) {
-    auto pred = predictor(b.masked, schema);
-    stl1 += eval::stl1(pred, b.target, b.masked.keymask, b.masked.lengths).sum().item<double>();
-    l1 += eval::l1(pred, b.target, b.masked.lengths).sum().item<double>();
-    npss.add(eval::npss_parts(pred, b.target, b.masked.lengths));
-    count += b.target.size(0);
-  }
-  SetScore s;
-  s.stl1 = count ? stl1 / static_cast<double>(count) : NAN;
-  s.l1 = count ? l1 / static_cast<double>(count) : NAN;
-  s.npss = npss.value();
-  return s;
+SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema, const EvalSetData& set,
+                  int64_t batch_size) {
+  eval::EvalOptions options;
+  options.batch_size = batch_size;
+  return eval::evaluate_sequences(set.sequences, predictor, schema, options);
 }
 
 eval::Predictor checkpoint_predictor(const std::string& path) {
@@ -268,14 +216,14 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
 
   // Data is prepared once per distinct data section.
   std::map<std::string, std::shared_ptr<PreparedData>> data_cache;
-  std::map<std::string, std::vector<EvalSet>> set_cache;
+  std::map<std::string, std::vector<EvalSetData>> set_cache;
   auto data_for = [&](const RunConfig& cfg) {
     const std::string key = to_json(cfg).at("data").dump();
     auto& slot = data_cache[key];
     if (!slot) slot = std::make_shared<PreparedData>(load_training_data(cfg));
     return slot;
   };
-  auto sets_for = [&](const RunConfig& cfg, const PreparedData& data) -> const std::vector<EvalSet>& {
+  auto sets_for = [&](const RunConfig& cfg, const PreparedData& data) -> const std::vector<EvalSetData>& {
     const auto j = to_json(cfg);
     const std::string key = j.at("data").dump() + j.at("eval").dump() + j.at("schedule").at("dba").dump();
     auto it = set_cache.find(key);
@@ -308,12 +256,16 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
     for (const auto& set : sets) {
       if (!ev.contains(set.name)) {
         if (!predictor) predictor = checkpoint_predictor(dir + "/best.ckpt");
-        const auto s = evaluate(predictor, data->schema, set);
-        ev[set.name] = {{"stl1", s.stl1}, {"npss", s.npss}, {"l1", s.l1}, {"windows", set.windows}};
+        const auto s = evaluate(predictor, data->schema, set, cfg.eval.batch_size);
+        ev[set.name] = {{"stl1", s.stl1}, {"npss", s.npss}, {"l1", s.l1}, {"sequences", s.sequences},
+                        {"frames", s.frames}, {"keyposes", s.keyposes}};
         changed = true;
       }
-      result.scores[variant][set.name].push_back(
-          {ev[set.name]["stl1"].get<double>(), ev[set.name]["npss"].get<double>(), ev[set.name]["l1"].get<double>()});
+      SetScore score;
+      score.stl1 = ev[set.name]["stl1"].get<double>();
+      score.npss = ev[set.name]["npss"].get<double>();
+      score.l1 = ev[set.name]["l1"].get<double>();
+      result.scores[variant][set.name].push_back(score);
     }
     if (changed) core::write_file_atomic(eval_path, ev.dump(2) + "\n");
     if (std::find(result.rows.begin(), result.rows.end(), variant) == result.rows.end()) result.rows.push_back(variant);
@@ -328,7 +280,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
     const auto& sets = sets_for(cfg, *data);
     for (const auto& b : spec.baselines) {
       auto predictor = eval::make_baseline(b);
-      for (const auto& set : sets) result.scores[b][set.name].push_back(evaluate(predictor, data->schema, set));
+      for (const auto& set : sets) result.scores[b][set.name].push_back(evaluate(predictor, data->schema, set, cfg.eval.batch_size));
       result.rows.push_back(b);
     }
   }

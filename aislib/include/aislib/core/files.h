@@ -17,3 +17,10 @@ void fsync_path(const std::string& path);
 void replace_symlink(const std::string& link, const std::string& target);
 
 }  // namespace aislib::core
+
+namespace aislib::core {
+/// Keeps large tensor buffers in the heap between steps (glibc's defaults unmap and re-fault them
+/// every step, which made a paper-shape training step 10-20x slower; see docs/performance.md).
+/// Process-wide; called by the CLI and the Python module at start-up.
+void tune_allocator();
+}  // namespace aislib::core

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "aislib/eval/baselines.h"
+#include "aislib/eval/evaluator.h"
 #include "aislib/train/config.h"
 #include "aislib/train/pipeline.h"
 
@@ -45,25 +46,22 @@ struct ExperimentSpec {
 /// config is validated here, so a mistake fails before any training starts.
 ExperimentSpec read_experiment(const std::string& path, const std::vector<std::string>& overrides = {});
 
-/// One evaluation set: windows of the test clips with their keyposes.
-struct EvalSet {
+/// One evaluation set: the whole test clips (root-relative, normalised) with their keyposes.
+struct EvalSetData {
   std::string name;  ///< algo | rand | prod
-  std::vector<Batch> batches;
-  int64_t windows = 0;
+  std::vector<eval::EvalSequence> sequences;
 };
 
-/// Algo (DBA), Rand (random r, fixed seed) and Prod (production keys) sets of the test clips.
-/// A set the data cannot give (no production keys) is left out with a warning.
-std::vector<EvalSet> build_eval_sets(const RunConfig& config, const PreparedData& data);
+/// Algo (DBA), Rand (random r, fixed seed) and Prod (production keys) sets of the test clips,
+/// through schedules::make_eval_set. A set the data cannot give (no production keys) is left out
+/// with a warning.
+std::vector<EvalSetData> build_eval_sets(const RunConfig& config, const PreparedData& data);
 
-struct SetScore {
-  double stl1 = 0;
-  double npss = 0;
-  double l1 = 0;
-};
+using SetScore = eval::EvalScores;
 
-/// Mean STL1, plain L1 and NPSS of a predictor over an evaluation set (normalised pose space).
-SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema, const EvalSet& set);
+/// STL1, NPSS and plain L1 of a predictor over an evaluation set (normalised pose space).
+SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema, const EvalSetData& set,
+                  int64_t batch_size = 32);
 
 /// A trained checkpoint as a predictor (eval mode, no grad).
 eval::Predictor checkpoint_predictor(const std::string& path);
