@@ -1,16 +1,14 @@
 #!/usr/bin/env bash
-# The main job on the bundled data: sets up, builds, then inspects every dataset in ../shared/data.
+# The main job: sets up, builds, then runs the default experiment end to end on generated
+# production-style data (train AIS-BiLSTM and a direct-synthesis Bi-LSTM briefly, evaluate them
+# and the SLERP and spline baselines on the Algo, Rand and Prod sets, print the table).
 # Extra arguments are passed to `ais` instead (e.g. scripts/run.sh inspect ../shared/data/lafan1).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$here/scripts/build.sh" release >/dev/null
 export OPENBLAS_NUM_THREADS=1
-data="$here/../shared/data"
 if [ $# -gt 0 ]; then
   exec "$here/build/apps/ais" "$@"
 fi
-if [ ! -d "$data" ]; then
-  echo "error: the bundled data is missing: expected $data" >&2
-  exit 1
-fi
-exec "$here/build/apps/ais" inspect "$data/lafan1" "$data/quaternius" "$data/bandai_namco" "$data/cmu_assimp"
+cd "$here"
+exec "$here/build/apps/ais" run experiments/default.yaml --runs-dir runs --results-dir results
