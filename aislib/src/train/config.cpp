@@ -76,10 +76,11 @@ EvalConfig read_eval(Section s) {
   EvalConfig c;
   c.sets = s.strings("sets", c.sets);
   for (const auto& set : c.sets) {
-    if (set != "algo" && set != "rand" && set != "prod") {
-      s.report("sets", "unknown evaluation set '" + set + "' (known: algo, rand, prod)");
+    if (set != "algo" && set != "rand" && set != "prod" && set != "lafan1") {
+      s.report("sets", "unknown evaluation set '" + set + "' (known: algo, rand, prod, lafan1)");
     }
   }
+  c.lafan1_folder = s.string("lafan1_folder", c.lafan1_folder);
   c.rand_ratio = s.number("rand_ratio", c.rand_ratio, Bounds<double>::half_open(0.0, 1.0));
   c.seed = static_cast<uint64_t>(s.integer("seed", 1234, Bounds<int64_t>::at_least(0)));
   c.batch_size = s.integer("batch_size", c.batch_size, Bounds<int64_t>::at_least(1));
@@ -176,10 +177,13 @@ RunConfig read_run_config(const config::Document& doc, const std::vector<std::st
   root.finish();
   // Resolve data paths against the config file's folder.
   if (!root.base_dir().empty()) {
-    for (auto& p : c.data.paths) {
-      if (!fs::path(p).is_absolute()) p = (fs::path(root.base_dir()) / p).lexically_normal().string();
-    }
+    auto resolve = [&](std::string& p) {
+      if (!p.empty() && !fs::path(p).is_absolute()) p = (fs::path(root.base_dir()) / p).lexically_normal().string();
+    };
+    for (auto& p : c.data.paths) resolve(p);
+    resolve(c.eval.lafan1_folder);
   }
+  if (c.eval.lafan1_folder.empty() && !c.data.paths.empty()) c.eval.lafan1_folder = c.data.paths.front();
   diag.throw_if_any(doc.source());
   return c;
 }
@@ -238,6 +242,7 @@ nlohmann::json to_json(const RunConfig& c) {
                           {"prefetch", c.train.prefetch},
                           {"threads", c.train.threads}};
   nlohmann::json eval = {{"sets", c.eval.sets},
+                         {"lafan1_folder", c.eval.lafan1_folder},
                          {"rand_ratio", c.eval.rand_ratio},
                          {"seed", c.eval.seed},
                          {"batch_size", c.eval.batch_size}};

@@ -17,6 +17,7 @@
 #include "aislib/core/error.h"
 #include "aislib/core/files.h"
 #include "aislib/core/logging.h"
+#include "aislib/eval/lafan1.h"
 #include "aislib/eval/metrics.h"
 #include "aislib/models/checkpoint.h"
 #include "aislib/schedules/eval_sets.h"
@@ -132,6 +133,7 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
 std::vector<EvalSetData> build_eval_sets(const RunConfig& config, const PreparedData& data) {
   std::vector<EvalSetData> out;
   for (const auto& name : config.eval.sets) {
+    if (name == "lafan1") continue;  // scored by the LaFAN1 protocol, see run_experiment
     const auto kind = schedules::parse_eval_set_kind(name);
     if (kind == schedules::EvalSetKind::kProd &&
         std::any_of(data.test.begin(), data.test.end(), [&](int c) { return data.clips[c].production_keys.empty(); })) {
@@ -231,6 +233,32 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
     return it->second;
   };
 
+  std::map<std::string, std::shared_ptr<eval::Lafan1Benchmark>> lafan1_cache;
+  auto lafan1_for = [&](const RunConfig& cfg) -> std::shared_ptr<eval::Lafan1Benchmark> {
+    if (std::find(cfg.eval.sets.begin(), cfg.eval.sets.end(), "lafan1") == cfg.eval.sets.end()) return nullptr;
+    auto& slot = lafan1_cache[cfg.eval.lafan1_folder];
+    if (!slot) slot = std::make_shared<eval::Lafan1Benchmark>(eval::load_lafan1(cfg.eval.lafan1_folder));
+    result.lafan1_windows = slot->test.size();
+    return slot;
+  };
+  auto score_lafan1 = [&](const std::string& row, const eval::Lafan1Benchmark& bench,
+                          const eval::Lafan1Predictor& predictor, nlohmann::json* cache) {
+    if (cache && cache->contains("lafan1")) {
+      for (const auto& g : (*cache)["lafan1"]) {
+        result.lafan1[row][g["gap"].get<int64_t>()].push_back(
+            {g["l2p"].get<double>(), g["l2q"].get<double>(), g["npss"].get<double>()});
+      }
+      return false;
+    }
+    nlohmann::json gaps = nlohmann::json::array();
+    for (const auto& r : eval::evaluate_lafan1(bench, predictor)) {
+      result.lafan1[row][r.gap].push_back({r.l2p, r.l2q, r.npss});
+      gaps.push_back({{"gap", r.gap}, {"l2p", r.l2p}, {"l2q", r.l2q}, {"npss", r.npss}, {"windows", r.windows}});
+    }
+    if (cache) (*cache)["lafan1"] = gaps;
+    return true;
+  };
+
   for (const auto& [variant, cfg] : spec.runs) {
     const std::string dir = run_dir_of(options, spec, variant, cfg.train.seed);
     auto data = data_for(cfg);
@@ -267,6 +295,10 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
       score.l1 = ev[set.name]["l1"].get<double>();
       result.scores[variant][set.name].push_back(score);
     }
+    if (auto bench = lafan1_for(cfg)) {
+      if (!predictor) predictor = checkpoint_predictor(dir + "/best.ckpt");
+      changed |= score_lafan1(variant, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), &ev);
+    }
     if (changed) core::write_file_atomic(eval_path, ev.dump(2) + "\n");
     if (std::find(result.rows.begin(), result.rows.end(), variant) == result.rows.end()) result.rows.push_back(variant);
     for (const auto& set : sets) {
@@ -278,9 +310,15 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
     const auto& cfg = spec.runs.front().second;
     auto data = data_for(cfg);
     const auto& sets = sets_for(cfg, *data);
+    auto bench = lafan1_for(cfg);
     for (const auto& b : spec.baselines) {
       auto predictor = eval::make_baseline(b);
       for (const auto& set : sets) result.scores[b][set.name].push_back(evaluate(predictor, data->schema, set, cfg.eval.batch_size));
+      if (bench) {
+        // Through the pose space like a model: slerp and zero_velocity then equal the benchmark's
+        // Interp and Zero-V (keys at frames 9 and 10+n).
+        score_lafan1(b, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), nullptr);
+      }
       result.rows.push_back(b);
     }
   }
@@ -317,13 +355,15 @@ std::string pretty_set(const std::string& s) {
 }  // namespace
 
 std::string format_markdown(const ExperimentResult& r, const std::string& title) {
-  std::string out = "### " + title + "\n\n| Model |";
+  std::string out = "### " + title + "\n";
+  if (r.sets.empty()) out += "\n(no Algo/Rand/Prod sets)\n";
+  if (!r.sets.empty()) out += "\n| Model |";
   std::string rule = "|---|";
   for (const auto& s : r.sets) {
     out += " " + pretty_set(s) + " STL1 ↓ | " + pretty_set(s) + " NPSS ↓ |";
     rule += "---|---|";
   }
-  out += "\n" + rule + "\n";
+  if (!r.sets.empty()) out += "\n" + rule + "\n";
   // Best (lowest mean) per column.
   std::map<std::string, double> best;
   for (const auto& row : r.rows) {
@@ -338,6 +378,7 @@ std::string format_markdown(const ExperimentResult& r, const std::string& title)
     }
   }
   for (const auto& row : r.rows) {
+    if (r.sets.empty()) break;
     out += "| " + row + " |";
     for (const auto& s : r.sets) {
       for (bool npss : {false, true}) {
@@ -350,6 +391,47 @@ std::string format_markdown(const ExperimentResult& r, const std::string& title)
         const auto [m, sd] = mean_std(values);
         std::string cell = values.size() > 1 ? fmt::format("{:.3f} ± {:.3f}", m, sd) : fmt::format("{:.3f}", m);
         if (m == best[s + (npss ? "/npss" : "/stl1")]) cell = "**" + cell + "**";
+        out += " " + cell + " |";
+      }
+    }
+    out += "\n";
+  }
+  if (r.lafan1.empty()) return out;
+  // LaFAN1 protocol: L2P, L2Q, NPSS per gap, best (lowest mean) in bold.
+  std::set<int64_t> gaps;
+  for (const auto& [row, per_gap] : r.lafan1) {
+    for (const auto& [g, v] : per_gap) gaps.insert(g);
+  }
+  out += fmt::format("\n### LaFAN1 ({} subject-5 windows)\n\n| Model |", r.lafan1_windows);
+  std::string rule2 = "|---|";
+  for (const char* metric : {"L2P", "L2Q", "NPSS"}) {
+    for (int64_t g : gaps) {
+      out += fmt::format(" {} {} |", metric, g);
+      rule2 += "---|";
+    }
+  }
+  out += "\n" + rule2 + "\n";
+  auto mean_of = [&](const std::string& row, int64_t g, int m) {
+    std::vector<double> v;
+    for (const auto& x : r.lafan1.at(row).at(g)) v.push_back(x[m]);
+    return mean_std(v).first;
+  };
+  for (const auto& row : r.rows) {
+    if (!r.lafan1.count(row)) continue;
+    out += "| " + row + " |";
+    for (int m = 0; m < 3; ++m) {
+      for (int64_t g : gaps) {
+        if (!r.lafan1.at(row).count(g)) {
+          out += " – |";
+          continue;
+        }
+        double best_value = INFINITY;
+        for (const auto& [other, per_gap] : r.lafan1) {
+          if (per_gap.count(g)) best_value = std::min(best_value, mean_of(other, g, m));
+        }
+        const double v = mean_of(row, g, m);
+        std::string cell = fmt::format(m == 2 ? "{:.4f}" : "{:.3f}", v);
+        if (v == best_value) cell = "**" + cell + "**";
         out += " " + cell + " |";
       }
     }
@@ -368,6 +450,17 @@ std::string format_csv(const ExperimentResult& r) {
         const auto values = column(it->second.at(s), npss);
         const auto [m, sd] = mean_std(values);
         out += fmt::format("{},{},{},{:.6f},{:.6f},{}\n", row, s, npss ? "npss" : "stl1", m, sd, values.size());
+      }
+    }
+  }
+  for (const auto& [row, per_gap] : r.lafan1) {
+    for (const auto& [g, values] : per_gap) {
+      const char* names[] = {"l2p", "l2q", "npss"};
+      for (int m = 0; m < 3; ++m) {
+        std::vector<double> v;
+        for (const auto& x : values) v.push_back(x[m]);
+        const auto [mean, sd] = mean_std(v);
+        out += fmt::format("{},lafan1_gap{},{},{:.6f},{:.6f},{}\n", row, g, names[m], mean, sd, v.size());
       }
     }
   }

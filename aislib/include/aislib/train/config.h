@@ -63,7 +63,10 @@ struct TrainConfig {
 };
 
 struct EvalConfig {
+  /// algo | rand | prod (generated or curve data) and/or lafan1 (the LaFAN1 benchmark protocol:
+  /// L2P, L2Q and NPSS at gaps 5/15/30/45 on the subject-5 windows of `lafan1_folder`).
   std::vector<std::string> sets = {"algo", "rand", "prod"};
+  std::string lafan1_folder;  ///< "" = the first of data.paths
   double rand_ratio = 0.9;   ///< the Rand set's masked-frame ratio (paper)
   uint64_t seed = 1234;      ///< fixed seed of the Rand set
   int64_t batch_size = 32;

@@ -12,6 +12,7 @@
 //     baselines: [slerp, spline]        # classical baselines evaluated on the same sets
 //   data: ... model: ... schedule: ... train: ... eval: ...
 
+#include <array>
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -82,6 +83,9 @@ struct ExperimentResult {
   std::map<std::string, std::map<std::string, std::vector<SetScore>>> scores;
   std::vector<std::string> rows;  ///< variants then baselines, in order
   std::vector<std::string> sets;
+  /// LaFAN1 protocol (eval.sets contains lafan1): row -> gap -> (l2p, l2q, npss) over seeds.
+  std::map<std::string, std::map<int64_t, std::vector<std::array<double, 3>>>> lafan1;
+  int64_t lafan1_windows = 0;
   std::string markdown;
   std::string csv;
 };

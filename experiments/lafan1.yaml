@@ -1,0 +1,28 @@
+# AIS-BiLSTM on the LaFAN1 benchmark protocol (train subjects 1-4, test subject 5: the clips in
+# ../shared/data/lafan1), trained with a random keypose schedule as in the paper, scored with L2P,
+# L2Q and NPSS at gaps 5/15/30/45 beside the classical baselines (Zero-V, SLERP = the benchmark's
+# Interp, spline).
+#   ais run experiments/lafan1.yaml scale=quick
+#   ais run experiments/lafan1.yaml scale=paper
+defaults: base.yaml
+experiment:
+  name: lafan1
+  seeds: [0]
+  scale: quick
+  scales:
+    quick: [train.steps=1500, data.window=65]
+    paper: [train.steps=50000, data.window=65, model.encoder.bilstm.hidden=256, model.head.mlp.width=256,
+            train.val_every=2000, train.batch_size=32]
+  variants:
+    ais_bilstm: [model.head.name=ais]
+  baselines: [zero_velocity, slerp, spline]
+data:
+  source: files
+  paths: [../../shared/data/lafan1]
+  test_pattern: subject5
+  window: 65
+  eval_window: 65
+  eval_stride: 40
+schedule: {name: random, ratio: 0.8}
+eval:
+  sets: [lafan1]
