@@ -3,6 +3,9 @@
 namespace ais {
 void register_commands(CLI::App& app) {
   register_inspect(app);
+  register_schedule(app);
+  register_generate(app);
+  register_model(app);
   register_eval(app);
 }
 }  // namespace ais
