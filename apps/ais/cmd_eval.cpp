@@ -5,20 +5,25 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
-#include <random>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include "aislib/core/error.h"
 #include "aislib/core/logging.h"
 #include "aislib/data/dataset.h"
+#include "aislib/data/synthetic.h"
 #include "aislib/eval/baselines.h"
 #include "aislib/eval/evaluator.h"
 #include "aislib/eval/lafan1.h"
 #include "aislib/rig/clip.h"
+#include "aislib/schedules/eval_sets.h"
 #include "commands.h"
 
 namespace ais {
@@ -45,104 +50,101 @@ struct EvalArgs {
   std::string csv_path;
 };
 
-/// What is being evaluated.
-struct ModelSpec {
-  std::string label;
-  std::string baseline;  ///< the baseline's name, or empty for a checkpoint
-};
-
-ModelSpec parse_model(const std::string& model) {
-  const std::string prefix = "baseline:";
-  if (model.rfind(prefix, 0) == 0) {
-    ModelSpec spec{model, model.substr(prefix.size())};
-    try {
-      eval::make_baseline(spec.baseline);  // unknown names fail here with the list
-    } catch (const std::invalid_argument& e) {
-      throw Error(ErrorClass::kUsage, std::string("--model: ") + e.what());
-    }
-    return spec;
+/// The subject of --model; an unknown baseline is a usage error.
+eval::EvalSubject make_subject(const std::string& model) {
+  try {
+    return eval::make_subject(model);
+  } catch (const std::invalid_argument& e) {
+    throw Error(ErrorClass::kUsage, std::string("--model: ") + e.what());
   }
-  throw Error(ErrorClass::kUsage,
-              "--model '" + model +
-                  "': checkpoints need the models area (aislib::models), which this build does "
-                  "not have yet; use baseline:NAME with NAME one of " +
-                  fmt::format("{}", fmt::join(eval::baseline_names(), ", ")));
 }
 
 // --- keyframe-animation sets
 // ----------------------------------------------------------------------
 
-/// The held-out clips as evaluation sequences of at most max_frames frames, root-relative and
-/// normalised with statistics of the training clips.
-struct RigSet {
-  rig::RigSchema schema;
-  std::vector<eval::EvalSequence> sequences;
-  int test_clips = 0;
-};
-
-/// Random keyposes with a masked-frame ratio r: K = max(2, round((1 - r) N)), 0 and N-1 plus
-/// K-2 interior frames drawn without replacement.
-std::vector<int64_t> random_keys(int64_t n, double ratio, std::mt19937_64& rng) {
-  const int64_t k = std::max<int64_t>(2, std::llround((1 - ratio) * static_cast<double>(n)));
-  std::vector<int64_t> interior;
-  for (int64_t t = 1; t + 1 < n; ++t) interior.push_back(t);
-  std::shuffle(interior.begin(), interior.end(), rng);
-  std::vector<int64_t> keys{0, n - 1};
-  keys.insert(keys.end(), interior.begin(),
-              interior.begin() + std::min<int64_t>(k - 2, static_cast<int64_t>(interior.size())));
-  std::sort(keys.begin(), keys.end());
-  return keys;
+/// Clips of the paths; a folder with a synthetic.json manifest is read as a generated dataset
+/// (production keys = its true block keys).
+std::vector<rig::Clip> load_dataset(const std::vector<std::string>& paths) {
+  std::vector<rig::Clip> clips;
+  std::vector<std::string> plain;
+  for (const auto& p : paths) {
+    if (std::filesystem::is_regular_file(std::filesystem::path(p) / "synthetic.json")) {
+      for (auto& c : data::read_synthetic_dataset(p).clips) clips.push_back(std::move(c));
+    } else {
+      plain.push_back(p);
+    }
+  }
+  if (!plain.empty()) {
+    for (auto& c : data::load_clips(plain)) clips.push_back(std::move(c));
+  }
+  return clips;
 }
 
-RigSet build_rig_set(const std::string& set, const EvalArgs& args) {
-  if (args.data.empty()) throw Error(ErrorClass::kUsage, "--set " + set + " needs --data PATHS");
-  if (set == "algo") {
-    throw Error(ErrorClass::kUsage,
-                "--set algo needs the DBA schedule (aislib::schedules), which this build does not "
-                "have yet; use --set rand or --set prod");
-  }
-  auto clips = data::load_clips(args.data);
-  if (clips.size() < 2) throw aislib::core::DataError("evaluation needs at least 2 clips");
-  for (const auto& c : clips) {
-    const auto diff = c.schema.difference(clips.front().schema);
+/// The held-out clips with their keyposes, and the space they are scored in.
+struct RigData {
+  std::vector<rig::Clip> clips;
+  std::vector<int> held_out;
+  rig::RigSchema schema;
+  int root = -1;
+  rig::Normalizer normalizer;
+};
+
+RigData prepare_rig_data(const EvalArgs& args, const eval::EvalSubject& subject) {
+  if (args.data.empty()) throw Error(ErrorClass::kUsage, "--set algo|rand|prod needs --data PATHS");
+  RigData out;
+  out.clips = load_dataset(args.data);
+  if (out.clips.size() < 2) throw aislib::core::DataError("evaluation needs at least 2 clips");
+  out.schema = subject.schema ? *subject.schema : out.clips.front().schema;
+  for (const auto& c : out.clips) {
+    const auto diff = c.schema.difference(out.schema);
     if (!diff.empty()) {
-      throw aislib::core::DataError("clip '" + c.name + "' has another rig than '" +
-                                    clips.front().name + "': " + diff);
+      throw aislib::core::DataError("clip '" + c.name + "' does not have the " +
+                                    (subject.schema ? "model's" : "first clip's") +
+                                    " rig: " + diff);
     }
   }
-  const auto split = data::split_by_fraction(clips, args.test_fraction, args.seed);
-  RigSet out;
-  out.schema = clips.front().schema;
-  const int root = clips.front().root_controller;
-  std::vector<torch::Tensor> train;
-  for (int i : split.train)
-    train.push_back(rig::make_root_relative(clips[i].pose, out.schema, root));
-  const auto normalizer = rig::Normalizer::fit(train, out.schema);
-  std::mt19937_64 rng(args.seed);
-  for (int i : split.test) {
-    const auto& clip = clips[i];
-    if (set == "prod" && clip.production_keys.empty()) {
-      throw aislib::core::DataError("--set prod: clip '" + clip.name +
-                                    "' has no production keyposes (use curve files)");
+  out.root = out.clips.front().root_controller;
+  const auto split = data::split_by_fraction(out.clips, args.test_fraction, args.seed);
+  out.held_out = split.test;
+  if (out.held_out.empty()) throw aislib::core::DataError("the held-out split is empty");
+  if (subject.normalizer) {
+    out.normalizer = *subject.normalizer;
+  } else {
+    std::vector<torch::Tensor> train;
+    for (int i : split.train) {
+      train.push_back(rig::make_root_relative(out.clips[i].pose, out.schema, out.root));
     }
-    ++out.test_clips;
+    out.normalizer = rig::Normalizer::fit(train, out.schema);
+  }
+  return out;
+}
+
+/// One set's sequences: each held-out clip cut into pieces of at most max_frames frames (a
+/// remainder shorter than 2 frames joins the previous piece), each made root-relative to its
+/// first frame and normalised; keyposes are the set's, restricted to the piece.
+std::vector<eval::EvalSequence> build_sequences(const RigData& rd, const std::string& set,
+                                                const EvalArgs& args, std::string* schedule) {
+  namespace sch = aislib::schedules;
+  sch::EvalSetOptions options;
+  options.ratio = args.ratio;
+  const auto es = sch::make_eval_set(sch::parse_eval_set_kind(set), rd.clips, rd.held_out,
+                                     &rd.normalizer, options);
+  *schedule = es.schedule;
+  std::vector<eval::EvalSequence> out;
+  for (size_t e = 0; e < es.clips.size(); ++e) {
+    const auto& clip = rd.clips[es.clips[e]];
     const int64_t n = clip.num_frames();
-    // Chunks of at most max_frames; a remainder shorter than 2 frames joins the previous chunk.
     for (int64_t start = 0; start < n - 1;) {
       int64_t len = std::min(args.max_frames, n - start);
       if (n - (start + len) < 2) len = n - start;
-      auto pose = rig::make_root_relative(clip.pose.narrow(0, start, len), out.schema, root);
+      auto pose = rig::make_root_relative(clip.pose.narrow(0, start, len), rd.schema, rd.root);
       eval::EvalSequence seq;
       seq.name = clip.name + "@" + std::to_string(start);
-      seq.pose = normalizer.normalise(pose);
-      if (set == "prod") {
-        for (int64_t k : clip.production_keys) {
-          if (k >= start && k < start + len) seq.keys.push_back(k - start);
-        }
-      } else {
-        seq.keys = random_keys(len, args.ratio, rng);
+      seq.pose = rd.normalizer.normalise(pose);
+      for (int64_t k : es.keys[e]) {
+        if (k >= start && k < start + len) seq.keys.push_back(k - start);
       }
-      out.sequences.push_back(std::move(seq));
+      out.push_back(std::move(seq));
       start += len;
     }
   }
@@ -204,8 +206,8 @@ void print_lafan1_table(const std::string& label, const eval::Lafan1Benchmark& b
 }
 
 void run_eval(const EvalArgs& args) {
-  const auto spec = parse_model(args.model);
-  nlohmann::json report = {{"model", spec.label}};
+  const auto subject = make_subject(args.model);
+  nlohmann::json report = {{"model", subject.label}};
   std::vector<std::string> csv{"set,metric,gap,value"};
   std::vector<std::string> rig_sets;
   bool lafan1 = false;
@@ -219,14 +221,27 @@ void run_eval(const EvalArgs& args) {
     }
   }
   if (!rig_sets.empty()) {
+    auto clock = std::chrono::steady_clock::now();
+    auto seconds = [&clock] {
+      const auto now = std::chrono::steady_clock::now();
+      const double s = std::chrono::duration<double>(now - clock).count();
+      clock = now;
+      return s;
+    };
+    const auto rd = prepare_rig_data(args, subject);
+    aislib::core::log_info("eval: {} clips loaded, {} held out, in {:.1f} s", rd.clips.size(),
+                           rd.held_out.size(), seconds());
     std::map<std::string, eval::EvalScores> scores;
-    const auto predictor = eval::make_baseline(spec.baseline);
     eval::EvalOptions options;
     options.batch_size = args.batch_size;
     options.num_threads = args.threads;
     for (const auto& s : rig_sets) {
-      const auto set = build_rig_set(s, args);
-      scores[s] = eval::evaluate_sequences(set.sequences, predictor, set.schema, options);
+      std::string schedule;
+      const auto sequences = build_sequences(rd, s, args, &schedule);
+      const double t_set = seconds();
+      scores[s] = eval::evaluate_sequences(sequences, subject.predictor, rd.schema, options);
+      aislib::core::log_info("eval: {} set ({}) built in {:.1f} s, scored in {:.1f} s", s, schedule,
+                             t_set, seconds());
       const auto& r = scores[s];
       report["sets"][s] = {{"stl1", r.stl1},
                            {"npss", r.npss},
@@ -234,11 +249,14 @@ void run_eval(const EvalArgs& args) {
                            {"sequences", r.sequences},
                            {"frames", r.frames},
                            {"keyposes", r.keyposes},
-                           {"test_clips", set.test_clips}};
+                           {"held_out_clips", rd.held_out.size()},
+                           {"schedule", schedule}};
       csv.push_back(fmt::format("{},stl1,,{:.9g}", s, r.stl1));
       csv.push_back(fmt::format("{},npss,,{:.9g}", s, r.npss));
     }
-    print_rig_table(spec.label, rig_sets, scores);
+    print_rig_table(subject.label, rig_sets, scores);
+    fmt::print("  {} held-out clips of {} (split seed {}), D = {}\n", rd.held_out.size(),
+               rd.clips.size(), args.seed, rd.schema.pose_dim());
   }
   if (lafan1) {
     eval::Lafan1Options options;
@@ -246,19 +264,10 @@ void run_eval(const EvalArgs& args) {
     const std::string folder =
         args.data.empty() ? std::string("../shared/data/lafan1") : args.data[0];
     const auto bench = eval::load_lafan1(folder, options);
-    // Zero-V and Interp are the benchmark's own quaternion baselines; the others run in pose space.
-    eval::Lafan1Predictor predictor;
-    if (spec.baseline == "zero_velocity" || spec.baseline == "step") {
-      predictor = eval::lafan1_zero_velocity();
-    } else if (spec.baseline == "slerp") {
-      predictor = eval::lafan1_interp();
-    } else {
-      predictor = eval::lafan1_from_predictor(eval::make_baseline(spec.baseline),
-                                              eval::lafan1_schema(bench.skeleton));
-    }
+    const auto predictor = eval::lafan1_predictor(subject, bench.skeleton);
     torch::NoGradGuard no_grad;
     const auto results = eval::evaluate_lafan1(bench, predictor);
-    print_lafan1_table(spec.label, bench, results);
+    print_lafan1_table(subject.label, bench, results);
     auto& j = report["lafan1"];
     j["test_windows"] = bench.test.size();
     j["train_windows"] = bench.train_windows;

@@ -15,6 +15,8 @@
 #include "aislib/eval/evaluator.h"
 #include "aislib/eval/metrics.h"
 #include "aislib/geometry/rotations.h"
+#include "aislib/models/builder.h"
+#include "aislib/models/checkpoint.h"
 #include "aislib/rig/masking.h"
 #include "aislib/rig/schema.h"
 #include "support.h"
@@ -484,4 +486,45 @@ TEST_CASE("evaluate_sequences averages per-sequence STL1 and pools NPSS, whateve
   seqs[1].pose = torch::zeros({9, 5});
   CHECK_THROWS_WITH(eval::evaluate_sequences(seqs, predictor, schema),
                     "evaluation sequence 'seq1' must be [N, 4] (the rig's D)");
+}
+
+TEST_CASE("a checkpoint is evaluated like a baseline, in its own rig", "[metrics]") {
+  const auto config =
+      models::load_model_config(std::string(AISLIB_SOURCE_DIR) + "/experiments/model_tiny.yaml");
+  const auto schema = models::schema_from_config(config.rig);
+  torch::manual_seed(4);
+  auto model = models::build_model(config, schema);
+  model->eval();
+  TempDir dir("ckpt");
+  const auto path = (dir.path / "tiny.ckpt").string();
+  models::save_checkpoint(path, *model, config, schema);
+  const auto subject = eval::make_subject(path);
+  CHECK(subject.label == "tiny.ckpt");
+  CHECK(subject.baseline.empty());
+  REQUIRE(subject.schema.has_value());
+  CHECK(*subject.schema == schema);
+  CHECK_FALSE(subject.normalizer.has_value());
+
+  std::vector<eval::EvalSequence> seqs;
+  for (int64_t n : {20, 13}) {
+    seqs.push_back({"s" + std::to_string(n), torch::randn({n, schema.pose_dim()}), {5, 9}});
+  }
+  const auto scores = eval::evaluate_sequences(seqs, subject.predictor, schema);
+  // The model run directly, sequence by sequence.
+  double stl1_sum = 0;
+  torch::NoGradGuard no_grad;
+  for (const auto& s : seqs) {
+    const int64_t n = s.pose.size(0);
+    auto batch = rig::make_masked_batch(s.pose.unsqueeze(0),
+                                        rig::keymask_from_indices(s.keys, n).unsqueeze(0),
+                                        torch::tensor(std::vector<int64_t>{n}));
+    auto pred = model->forward(batch).p_pred.to(torch::kDouble);
+    stl1_sum +=
+        eval::stl1(pred, s.pose.unsqueeze(0).to(torch::kDouble), batch.keymask).item<double>();
+  }
+  CHECK(scores.stl1 == Approx(stl1_sum / 2).epsilon(1e-5));
+  CHECK(scores.stl1 > 0);
+  CHECK_THROWS_WITH(eval::make_subject("baseline:cubic"),
+                    Catch::Contains("unknown baseline 'cubic'"));
+  CHECK_THROWS(eval::make_subject((dir.path / "missing.ckpt").string()));
 }

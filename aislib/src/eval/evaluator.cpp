@@ -3,11 +3,15 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cctype>
+#include <filesystem>
+#include <memory>
 #include <numeric>
 #include <thread>
 
 #include "aislib/core/error.h"
 #include "aislib/eval/metrics.h"
+#include "aislib/models/checkpoint.h"
 #include "aislib/rig/masking.h"
 
 namespace aislib::eval {
@@ -96,6 +100,38 @@ EvalScores evaluate_sequences(const std::vector<EvalSequence>& sequences,
     scores.npss = npss_sum.value();
   }
   return scores;
+}
+
+EvalSubject make_subject(const std::string& spec) {
+  EvalSubject subject;
+  subject.label = spec;
+  const std::string prefix = "baseline:";
+  if (spec.rfind(prefix, 0) == 0) {
+    subject.baseline = spec.substr(prefix.size());
+    subject.predictor = make_baseline(subject.baseline);
+    return subject;
+  }
+  auto checkpoint = std::make_shared<models::Checkpoint>(models::load_checkpoint(spec));
+  checkpoint->model->eval();
+  subject.label = std::filesystem::path(spec).filename().string();
+  subject.schema = checkpoint->schema;
+  subject.normalizer = checkpoint->normalizer;
+  subject.predictor = [checkpoint](const rig::MaskedBatch& batch, const rig::RigSchema&) {
+    torch::NoGradGuard no_grad;
+    return checkpoint->model->forward(batch).p_pred;
+  };
+  return subject;
+}
+
+Lafan1Predictor lafan1_predictor(const EvalSubject& subject, const Lafan1Skeleton& skeleton) {
+  std::string name = subject.baseline;
+  std::transform(name.begin(), name.end(), name.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (name == "zero_velocity" || name == "step") return lafan1_zero_velocity();
+  if (name == "slerp") return lafan1_interp();
+  return lafan1_from_predictor(subject.predictor,
+                               subject.schema ? *subject.schema : lafan1_schema(skeleton),
+                               subject.normalizer);
 }
 
 }  // namespace aislib::eval

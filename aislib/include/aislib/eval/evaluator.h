@@ -5,10 +5,13 @@
 #include <torch/types.h>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "aislib/eval/baselines.h"
+#include "aislib/eval/lafan1.h"
+#include "aislib/rig/clip.h"
 #include "aislib/rig/schema.h"
 
 namespace aislib::eval {
@@ -42,5 +45,24 @@ struct EvalScores {
 EvalScores evaluate_sequences(const std::vector<EvalSequence>& sequences,
                               const Predictor& predictor, const rig::RigSchema& schema,
                               const EvalOptions& options = {});
+
+/// What is evaluated: a baseline, or a model rebuilt from its checkpoint, which brings the rig it
+/// was trained on and its normalisation statistics.
+struct EvalSubject {
+  std::string label;                     ///< "baseline:NAME" or the checkpoint's file name
+  std::string baseline;                  ///< the baseline's name as given, empty for a checkpoint
+  Predictor predictor;                   ///< a model runs in eval mode under torch::NoGradGuard
+  std::optional<rig::RigSchema> schema;  ///< a checkpoint's rig
+  std::optional<rig::Normalizer> normalizer;  ///< a checkpoint's statistics, when it has them
+};
+
+/// "baseline:NAME" (make_baseline; an unknown name throws std::invalid_argument listing the known
+/// ones) or the path of a checkpoint (models::load_checkpoint; throws its CheckpointError/IoError).
+EvalSubject make_subject(const std::string& spec);
+
+/// The subject on LaFAN1: baseline:zero_velocity (or step) and baseline:slerp are the benchmark's
+/// own Zero-V and Interp; other baselines and models run in pose space (lafan1_from_predictor),
+/// a model in its own rig and with its normaliser.
+Lafan1Predictor lafan1_predictor(const EvalSubject& subject, const Lafan1Skeleton& skeleton);
 
 }  // namespace aislib::eval
