@@ -6,6 +6,7 @@ void register_commands(CLI::App& app) {
   register_schedule(app);
   register_generate(app);
   register_model(app);
+  register_train(app);
   register_eval(app);
 }
 }  // namespace ais

@@ -8,5 +8,6 @@ void register_inspect(CLI::App& app);
 void register_schedule(CLI::App& app);
 void register_generate(CLI::App& app);
 void register_model(CLI::App& app);
+void register_train(CLI::App& app);
 void register_eval(CLI::App& app);
 }  // namespace ais

@@ -97,18 +97,20 @@ void Diagnostics::throw_if_any(const std::string& source) const {
 // --- suggestions --------------------------------------------------------------------------------
 
 int edit_distance(const std::string& a, const std::string& b) {
-  std::vector<int> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = static_cast<int>(j);
-  for (size_t i = 1; i <= a.size(); ++i) {
-    int diag = row[0];
-    row[0] = static_cast<int>(i);
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const int up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
+  // Optimal string alignment: like Levenshtein, plus swapping two neighbours costs 1 ("setps").
+  const size_t n = a.size(), m = b.size();
+  std::vector<std::vector<int>> d(n + 1, std::vector<int>(m + 1));
+  for (size_t i = 0; i <= n; ++i) d[i][0] = static_cast<int>(i);
+  for (size_t j = 0; j <= m; ++j) d[0][j] = static_cast<int>(j);
+  for (size_t i = 1; i <= n; ++i) {
+    for (size_t j = 1; j <= m; ++j) {
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      }
     }
   }
-  return row[b.size()];
+  return d[n][m];
 }
 
 std::string closest_match(const std::string& word, const std::vector<std::string>& candidates) {
@@ -239,6 +241,27 @@ std::string Section::choice(const std::string& key, const std::string& fallback,
   return fallback;
 }
 
+std::vector<std::string> Section::strings(const std::string& key,
+                                          const std::vector<std::string>& fallback) {
+  state_->mark(key);
+  const YAML::Node n = state_->get(key);
+  if (absent(n)) return fallback;
+  if (n.IsScalar()) return {n.Scalar()};
+  if (!n.IsSequence()) {
+    state_->issue(key, n, "expected a list of strings, got " + describe(n));
+    return fallback;
+  }
+  std::vector<std::string> out;
+  for (const auto& item : n) {
+    if (!item.IsScalar()) {
+      state_->issue(key, item, "expected a list of strings, got an item that is " + describe(item));
+      return fallback;
+    }
+    out.push_back(item.Scalar());
+  }
+  return out;
+}
+
 Section Section::section(const std::string& key) {
   state_->mark(key);
   auto child = std::make_shared<State>();
@@ -255,6 +278,21 @@ Section Section::section(const std::string& key) {
 }
 
 void Section::allow(const std::string& key) { state_->mark(key); }
+
+std::string Section::raw(const std::string& key) const {
+  const YAML::Node n = state_->get(key);
+  if (absent(n)) return "";
+  YAML::Emitter out;
+  out << n;
+  return out.c_str();
+}
+
+std::vector<std::string> Section::keys() const {
+  std::vector<std::string> out;
+  if (!state_->node.IsMap()) return out;
+  for (const auto& kv : state_->node) out.push_back(kv.first.Scalar());
+  return out;
+}
 
 bool Section::has(const std::string& key) const { return !absent(state_->get(key)); }
 
@@ -316,6 +354,13 @@ Document Document::from_file(const std::string& path) {
 Document Document::from_string(const std::string& text, const std::string& source) {
   Document doc;
   doc.impl_ = parse(text, source);
+  return doc;
+}
+
+Document Document::from_string(const std::string& text, const std::string& source,
+                               const std::string& base_dir) {
+  Document doc = from_string(text, source);
+  doc.impl_->base_dir = base_dir;
   return doc;
 }
 

@@ -82,11 +82,17 @@ class Section {
   /// value is reported as "unknown <what> 'x'; did you mean 'y'? (known: a, b, c)".
   std::string choice(const std::string& key, const std::string& fallback,
                      const std::vector<std::string>& known, const std::string& what = "value");
+  /// A list of scalars (a single scalar counts as a one-element list).
+  std::vector<std::string> strings(const std::string& key, const std::vector<std::string>& fallback);
   /// A nested mapping; absent gives an empty section, a non-mapping value an issue.
   Section section(const std::string& key);
 
   /// Marks `key` known without reading it (for keys another reader handles).
   void allow(const std::string& key);
+  /// The value of `key` as YAML text ("" when absent), for readers of lists and free-form values.
+  std::string raw(const std::string& key) const;
+  /// The keys present in this mapping, in file order.
+  std::vector<std::string> keys() const;
   bool has(const std::string& key) const;
   /// Records an issue on `key` (for checks across several keys).
   void report(const std::string& key, const std::string& message);
@@ -114,6 +120,9 @@ class Document {
   static Document from_file(const std::string& path);
   /// `source` names the text in messages. JSON text is accepted (JSON is YAML).
   static Document from_string(const std::string& text, const std::string& source = "<string>");
+  /// As from_string, with relative paths in values resolved against `base_dir`.
+  static Document from_string(const std::string& text, const std::string& source,
+                              const std::string& base_dir);
 
   /// Applies an override "a.b.c=value" (value parsed as YAML; intermediate maps are created).
   /// Throws ConfigError on a malformed assignment.
@@ -131,7 +140,7 @@ class Document {
   std::shared_ptr<Impl> impl_;
 };
 
-/// Levenshtein distance (for suggestions).
+/// Edit distance with adjacent transpositions (optimal string alignment), for suggestions.
 int edit_distance(const std::string& a, const std::string& b);
 /// The candidate closest to `word` (case-insensitive) if it is close enough to be a plausible
 /// typo (distance <= max(1, |word| / 3), or one is a prefix of the other); "" otherwise.
