@@ -42,7 +42,8 @@ struct EvalArgs {
   double test_fraction = 0.05;
   uint64_t seed = 0;
   double ratio = 0.9;
-  int64_t max_frames = 224;
+  int64_t max_frames = 0;     ///< 0 = whole clips, as the experiment runner scores them
+  uint64_t rand_seed = 1234;  ///< the experiment runner's default (train::EvalConfig::seed)
   int64_t batch_size = 32;
   int threads = 0;
   std::vector<int64_t> gaps{5, 15, 30, 45};
@@ -119,14 +120,16 @@ RigData prepare_rig_data(const EvalArgs& args, const eval::EvalSubject& subject)
   return out;
 }
 
-/// One set's sequences: each held-out clip cut into pieces of at most max_frames frames (a
-/// remainder shorter than 2 frames joins the previous piece), each made root-relative to its
-/// first frame and normalised; keyposes are the set's, restricted to the piece.
+/// One set's sequences: each held-out clip whole or, with max_frames > 0, cut into pieces of at
+/// most max_frames frames (a remainder shorter than 2 frames joins the previous piece), each made
+/// root-relative to its first frame and normalised; keyposes are the set's, restricted to the
+/// piece.
 std::vector<eval::EvalSequence> build_sequences(const RigData& rd, const std::string& set,
                                                 const EvalArgs& args, std::string* schedule) {
   namespace sch = aislib::schedules;
   sch::EvalSetOptions options;
   options.ratio = args.ratio;
+  options.seed = args.rand_seed;
   const auto es = sch::make_eval_set(sch::parse_eval_set_kind(set), rd.clips, rd.held_out,
                                      &rd.normalizer, options);
   *schedule = es.schedule;
@@ -135,7 +138,7 @@ std::vector<eval::EvalSequence> build_sequences(const RigData& rd, const std::st
     const auto& clip = rd.clips[es.clips[e]];
     const int64_t n = clip.num_frames();
     for (int64_t start = 0; start < n - 1;) {
-      int64_t len = std::min(args.max_frames, n - start);
+      int64_t len = args.max_frames > 0 ? std::min(args.max_frames, n - start) : n - start;
       if (n - (start + len) < 2) len = n - start;
       auto pose = rig::make_root_relative(clip.pose.narrow(0, start, len), rd.schema, rd.root);
       eval::EvalSequence seq;
@@ -309,11 +312,12 @@ void register_eval(CLI::App& app) {
   cmd->add_option("--test-fraction", args->test_fraction,
                   "Held-out fraction of the clips (by clip)")
       ->capture_default_str();
-  cmd->add_option("--seed", args->seed, "Seed of the split and of the rand schedule")
+  cmd->add_option("--seed", args->seed, "Seed of the held-out split")->capture_default_str();
+  cmd->add_option("--rand-seed", args->rand_seed, "Seed of the rand set's keyposes")
       ->capture_default_str();
   cmd->add_option("--ratio", args->ratio, "rand: masked-frame ratio r")->capture_default_str();
   cmd->add_option("--max-frames", args->max_frames,
-                  "Held-out clips are cut into sequences of at most this many frames")
+                  "Cut held-out clips into sequences of at most this many frames (0: whole clips)")
       ->capture_default_str();
   cmd->add_option("--batch", args->batch_size, "Sequences per batch")->capture_default_str();
   cmd->add_option("--threads", args->threads, "Torch threads (0 = all cores)")
