@@ -42,8 +42,9 @@ struct EvalArgs {
   double test_fraction = 0.05;
   uint64_t seed = 0;
   double ratio = 0.9;
-  int64_t max_frames = 0;     ///< 0 = whole clips, as the experiment runner scores them
-  uint64_t rand_seed = 1234;  ///< the experiment runner's default (train::EvalConfig::seed)
+  int64_t max_frames = 0;       ///< 0 = whole clips, as the experiment runner scores them
+  std::string loader = "auto";  ///< auto | synthetic | files
+  uint64_t rand_seed = 1234;    ///< the experiment runner's default (train::EvalConfig::seed)
   int64_t batch_size = 32;
   int threads = 0;
   std::vector<int64_t> gaps{5, 15, 30, 45};
@@ -63,13 +64,15 @@ eval::EvalSubject make_subject(const std::string& model) {
 // --- keyframe-animation sets
 // ----------------------------------------------------------------------
 
-/// Clips of the paths; a folder with a synthetic.json manifest is read as a generated dataset
-/// (production keys = its true block keys).
-std::vector<rig::Clip> load_dataset(const std::vector<std::string>& paths) {
+/// Clips of the paths. With use_manifest, a folder holding a synthetic.json manifest is read as a
+/// generated dataset (discrete attributes from the manifest, production keys = the true block
+/// keys); otherwise every path goes through data::load_clips, as the trainer reads files.
+std::vector<rig::Clip> load_dataset(const std::vector<std::string>& paths, bool use_manifest) {
   std::vector<rig::Clip> clips;
   std::vector<std::string> plain;
   for (const auto& p : paths) {
-    if (std::filesystem::is_regular_file(std::filesystem::path(p) / "synthetic.json")) {
+    if (use_manifest &&
+        std::filesystem::is_regular_file(std::filesystem::path(p) / "synthetic.json")) {
       for (auto& c : data::read_synthetic_dataset(p).clips) clips.push_back(std::move(c));
     } else {
       plain.push_back(p);
@@ -79,6 +82,15 @@ std::vector<rig::Clip> load_dataset(const std::vector<std::string>& paths) {
     for (auto& c : data::load_clips(plain)) clips.push_back(std::move(c));
   }
   return clips;
+}
+
+/// The first clip whose rig differs from `schema`, with the difference; empty when all match.
+std::string rig_mismatch(const std::vector<rig::Clip>& clips, const rig::RigSchema& schema) {
+  for (const auto& c : clips) {
+    const auto diff = c.schema.difference(schema);
+    if (!diff.empty()) return "clip '" + c.name + "': " + diff;
+  }
+  return "";
 }
 
 /// The held-out clips with their keyposes, and the space they are scored in.
@@ -93,16 +105,25 @@ struct RigData {
 RigData prepare_rig_data(const EvalArgs& args, const eval::EvalSubject& subject) {
   if (args.data.empty()) throw Error(ErrorClass::kUsage, "--set algo|rand|prod needs --data PATHS");
   RigData out;
-  out.clips = load_dataset(args.data);
+  out.clips = load_dataset(args.data, args.loader != "files");
   if (out.clips.size() < 2) throw aislib::core::DataError("evaluation needs at least 2 clips");
   out.schema = subject.schema ? *subject.schema : out.clips.front().schema;
-  for (const auto& c : out.clips) {
-    const auto diff = c.schema.difference(out.schema);
-    if (!diff.empty()) {
-      throw aislib::core::DataError("clip '" + c.name + "' does not have the " +
-                                    (subject.schema ? "model's" : "first clip's") +
-                                    " rig: " + diff);
+  auto mismatch = rig_mismatch(out.clips, out.schema);
+  if (!mismatch.empty() && subject.schema && args.loader == "auto") {
+    // A model trained with data.source=files saw a generated folder as plain curve files.
+    auto plain = load_dataset(args.data, false);
+    if (rig_mismatch(plain, out.schema).empty()) {
+      aislib::core::log_warn(
+          "the model's rig matches the folder read as plain curve files, not as a generated "
+          "dataset: reading it that way (production keys are then every keyed frame)");
+      out.clips = std::move(plain);
+      mismatch.clear();
     }
+  }
+  if (!mismatch.empty()) {
+    throw aislib::core::DataError(std::string("the data does not have the ") +
+                                  (subject.schema ? "model's" : "first clip's") +
+                                  " rig: " + mismatch);
   }
   out.root = out.clips.front().root_controller;
   const auto split = data::split_by_fraction(out.clips, args.test_fraction, args.seed);
@@ -314,6 +335,11 @@ void register_eval(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", args->seed, "Seed of the held-out split")->capture_default_str();
   cmd->add_option("--rand-seed", args->rand_seed, "Seed of the rand set's keyposes")
+      ->capture_default_str();
+  cmd->add_option("--loader", args->loader,
+                  "auto: a folder with synthetic.json is a generated dataset (falls back to plain "
+                  "curve files when a model's rig needs it); synthetic; files")
+      ->check(CLI::IsMember({"auto", "synthetic", "files"}))
       ->capture_default_str();
   cmd->add_option("--ratio", args->ratio, "rand: masked-frame ratio r")->capture_default_str();
   cmd->add_option("--max-frames", args->max_frames,
