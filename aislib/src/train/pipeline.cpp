@@ -63,6 +63,19 @@ std::vector<int64_t> window_production_keys(const rig::Clip& clip, int64_t start
   return keys;
 }
 
+std::vector<int64_t> window_keys(const schedules::Schedule& schedule, const rig::Clip& clip,
+                                 int64_t start, const torch::Tensor& pose, schedules::Rng& rng) {
+  schedules::ScheduleInput input;
+  input.pose = pose;
+  rig::Clip view;
+  if (!clip.production_keys.empty()) {
+    view.pose = pose;
+    view.production_keys = window_production_keys(clip, start, pose.size(0));
+    input.clip = &view;
+  }
+  return schedule.select(input, rng);
+}
+
 Batch collate(const std::vector<torch::Tensor>& poses, const std::vector<std::vector<int64_t>>& keys) {
   const int64_t B = static_cast<int64_t>(poses.size());
   int64_t N = 0;
@@ -105,15 +118,7 @@ Batch make_training_batch(const PreparedData& data, const schedules::Schedule& s
     const int64_t length = std::min(window, c.num_frames());
     const int64_t start = r - (j == 0 ? 0 : counts[j - 1]);
     auto pose = window_pose(data, clip, start, length);
-    schedules::ScheduleInput input;
-    input.pose = pose;
-    rig::Clip view;  // production keys in window frames, for the `production` schedule
-    if (!c.production_keys.empty()) {
-      view.pose = pose;
-      view.production_keys = window_production_keys(c, start, length);
-      input.clip = &view;
-    }
-    keys.push_back(schedule.select(input, rng));
+    keys.push_back(window_keys(schedule, c, start, pose, rng));
     poses.push_back(pose);
     out.clips.push_back(clip);
     out.starts.push_back(start);

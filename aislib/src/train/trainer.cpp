@@ -79,15 +79,7 @@ std::vector<Batch> validation_batches(const RunConfig& config, const PreparedDat
       const int64_t len = std::min(L, n - s);
       if (len < 2) break;
       auto pose = window_pose(data, clip, s, len);
-      schedules::ScheduleInput input;
-      input.pose = pose;
-      rig::Clip view;
-      if (!c.production_keys.empty()) {
-        view.pose = pose;
-        view.production_keys = window_production_keys(c, s, len);
-        input.clip = &view;
-      }
-      keys.push_back(schedule->select(input, rng));
+      keys.push_back(window_keys(*schedule, c, s, pose, rng));
       poses.push_back(pose);
       if (static_cast<int64_t>(poses.size()) == config.eval.batch_size) flush();
       if (len < L) break;

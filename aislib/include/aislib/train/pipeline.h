@@ -44,6 +44,11 @@ torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int
 /// The clip's production keys inside [start, start+length), shifted to window frames.
 std::vector<int64_t> window_production_keys(const rig::Clip& clip, int64_t start, int64_t length);
 
+/// The schedule's keyposes of one window: `pose` is its window_pose(); the clip's production keys,
+/// when it has some, are shifted to window frames for the `production` schedule.
+std::vector<int64_t> window_keys(const schedules::Schedule& schedule, const rig::Clip& clip,
+                                 int64_t start, const torch::Tensor& pose, schedules::Rng& rng);
+
 struct Batch {
   int64_t step = 0;
   rig::MaskedBatch masked;
