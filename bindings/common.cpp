@@ -52,6 +52,34 @@ bool is_number(const std::string& s) {
   return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
 }
 
+/// torch's Python name of a dtype ("float64", not c10's "Double").
+std::string dtype_name(at::ScalarType st) {
+  switch (st) {
+    case at::kFloat:
+      return "float32";
+    case at::kDouble:
+      return "float64";
+    case at::kHalf:
+      return "float16";
+    case at::kBFloat16:
+      return "bfloat16";
+    case at::kBool:
+      return "bool";
+    case at::kByte:
+      return "uint8";
+    case at::kChar:
+      return "int8";
+    case at::kShort:
+      return "int16";
+    case at::kInt:
+      return "int32";
+    case at::kLong:
+      return "int64";
+    default:
+      return c10::toString(st);
+  }
+}
+
 const char* kind_name(DtypeKind kind) {
   switch (kind) {
     case DtypeKind::kFloat:
@@ -99,8 +127,7 @@ at::Tensor ShapeCheck::operator()(const at::Tensor& t, const std::string& arg,
   if (!ok) {
     raise(PyExc_TypeError, "argument '" + arg + "': expected " + std::string(kind_name(kind)) +
                                " tensor of shape " + want + ", got " +
-                               std::string(c10::toString(st)) + " (" + shape_string(t.sizes()) +
-                               ")");
+                               dtype_name(st) + " " + shape_string(t.sizes()));
   }
   const bool ellipsis = !dims.empty() && dims.front() == "...";
   const size_t fixed = dims.size() - (ellipsis ? 1 : 0);

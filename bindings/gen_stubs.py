@@ -52,7 +52,10 @@ def split_args(s: str):
 
 def clean_args(args: str) -> str:
     parts = []
-    for a in split_args(args):
+    for i, a in enumerate(split_args(args)):
+        if i == 0 and a.split(":")[0].strip() == "self":
+            parts.append("self")
+            continue
         if a in ("*", "/") or a.startswith("*"):
             parts.append(a.split(":")[0] if a.startswith("**") or a.startswith("*") else a)
             continue
@@ -123,20 +126,18 @@ def emit_class(cls, module_name):
         if name.startswith("_") and name not in ("__init__", "__call__", "__eq__", "__repr__"):
             continue
         if isinstance(value, property):
-            sig = signatures("", "") if value.fget is None else None
             typ = "Any"
             doc = ""
             if value.fget is not None and value.fget.__doc__:
-                first, *rest = value.fget.__doc__.splitlines()
-                m = re.match(r"^\(self: [^)]*\) -> (.+)$", first.strip())
+                first = value.fget.__doc__.splitlines()[0]
+                m = re.match(r"^\((?:self|arg0): [^)]*\) -> (.+)$", first.strip())
                 if m:
                     typ = py_type(m.group(1))
-                doc = "\n".join(rest).strip()
+            doc = value.__doc__ or ""
             out += f"    @property\n    def {name}(self) -> {typ}:\n"
             out += docstring(doc, "        ") + "        ...\n"
             if value.fset is not None:
                 out += f"    @{name}.setter\n    def {name}(self, value: {typ}) -> None: ...\n"
-            del sig
         elif isinstance(value, staticmethod):
             out += emit_function(name, value.__func__, "    ", static=True)
         elif callable(value):

@@ -299,7 +299,11 @@ void register_eval(py::module_& root) {
           },
           py::arg("batch"), py::arg("schema") = py::none());
   m.def(
-      "baseline", [](const std::string& name) { return make_predictor(py::str(name)); },
+      "baseline",
+      [](const std::string& name) {
+        const std::string prefix = "baseline:";
+        return make_predictor(py::str(name.rfind(prefix, 0) == 0 ? name : prefix + name));
+      },
       py::arg("name"),
       "A classical baseline by name: zero_velocity (step), linear, slerp, spline, "
       "spline_clamped.");

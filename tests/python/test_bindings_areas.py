@@ -64,7 +64,7 @@ def test_curves_and_data_loading():
     k = first.keys[0]
     assert first.evaluate(k.frame) == pytest.approx(k.value)
     assert curves.sample().shape == (len(curves.curves), curves.num_frames())
-    assert aislib.io.parse_curves(aislib.io.format_curves(curves), "x") == curves
+    assert aislib.io.parse_curves(aislib.io.format_curves(curves), curves.source) == curves
     clips = aislib.data.load_clips([str(data_dir() / "quaternius" / "Male_Casual")],
                                    prefer="curves")
     assert len(clips) == 12 and all(c.production_keys for c in clips)

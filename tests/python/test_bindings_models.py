@@ -183,7 +183,7 @@ def test_wrong_dtype_raises_type_error_naming_argument_and_shape():
     model = tiny()
     poses, keymask = batch()
     with pytest.raises(TypeError, match=r"argument 'poses': expected a float32 tensor of shape "
-                                        r"\[B, N, D=15\], got double"):
+                                        r"\[B, N, D=15\], got float64 \[2, 12, 15\]"):
         model(poses.double(), keymask)
     with pytest.raises(TypeError, match=r"argument 'keymask': expected a bool tensor of shape "
                                         r"\[B=2, N=12\]"):
@@ -235,8 +235,10 @@ def test_non_cpu_tensor_raises_value_error():
 
 def test_library_errors_map_to_python_exception_classes(tmp_path):
     with pytest.raises(aislib.IoError) as e:
+        aislib.io.read_bvh(str(tmp_path / "missing.bvh"))
+    assert isinstance(e.value, OSError) and "missing.bvh" in str(e.value)
+    with pytest.raises(aislib.CheckpointError, match="cannot open checkpoint"):
         aislib.load_checkpoint(str(tmp_path / "missing.ckpt"))
-    assert isinstance(e.value, OSError)
     bad = tmp_path / "bad.ckpt"
     bad.write_bytes(b"AISLIBCK" + b"\0" * 40)
     with pytest.raises(aislib.CheckpointError):

@@ -28,5 +28,5 @@ def test_quickstart_notebook_runs_headless(tmp_path, monkeypatch):
     assert (tmp_path / "quickstart.ckpt").is_file()
     text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
                    for o in c.get("outputs", []))
-    for row in ("AIS-BiLSTM (ours, 1 min)", "SLERP", "spline"):
+    for row in ("AIS-BiLSTM (15 s)", "SLERP", "spline"):
         assert row in text
