@@ -250,3 +250,39 @@ def test_library_errors_map_to_python_exception_classes(tmp_path):
         aislib.schedules.get("dbaa")
     with pytest.raises(ValueError, match="unknown"):
         aislib.eval.baseline("nope")
+
+
+def test_forward_releases_the_gil():
+    """While a thread runs C++ forwards, the main thread keeps running Python: with the GIL held
+    through each forward it could wake up only between them."""
+    import threading
+    import time
+
+    torch.manual_seed(0)
+    model = aislib.build_model({"rig": RIG, "encoder": {"bilstm": {"layers": 2, "hidden": 64}}})
+    poses = torch.randn(16, 256, 15)
+    keymask = torch.zeros(16, 256, dtype=torch.bool)
+    keymask[:, ::8] = True
+    with torch.no_grad():
+        start = time.time()
+        model(poses, keymask)
+        single = time.time() - start
+    reps = max(2, int(1.0 / single))
+    done = threading.Event()
+
+    def work():
+        with torch.no_grad():
+            for _ in range(reps):
+                model(poses, keymask)
+        done.set()
+
+    worker = threading.Thread(target=work)
+    wakeups = 0
+    start = time.time()
+    worker.start()
+    while not done.is_set():
+        time.sleep(0.005)
+        wakeups += 1
+    worker.join()
+    elapsed = time.time() - start
+    assert wakeups > 4 * reps and wakeups > 20, (wakeups, reps, elapsed)

@@ -49,3 +49,43 @@ def test_bad_overrides_raise_config_error(tmp_path):
     with pytest.raises(aislib.ConfigError, match="train.stepz"):
         aislib.run_experiment(str(path), overrides={"train.stepz": 5},
                               runs_dir=str(tmp_path / "runs"))
+
+
+def test_ais_run_checkpoint_loads_in_python_with_the_same_predictions_and_scores(tmp_path):
+    """A run trained and scored by `ais run`: its best.ckpt predicts in Python what C++ predicts
+    (1e-6), and Python scores it on the runner's own sets as the runner's table says."""
+    import csv
+
+    import torch
+
+    from bindings_support import run_ais
+    from test_bindings_checkpoint import cpp_forward
+
+    path = tmp_path / "tiny_heads.yaml"
+    path.write_text(EXPERIMENT)
+    runs, results = tmp_path / "runs", tmp_path / "results"
+    run_ais("run", path, "train.steps=6", "train.val_every=3", "--runs-dir", runs,
+            "--results-dir", results, "--quiet")
+    [ckpt] = list(runs.rglob("best.ckpt"))
+    model = aislib.load_checkpoint(str(ckpt))
+    config = aislib.train.run_config(str(ckpt.parent / "config.yaml"))
+    data = aislib.train.load_training_data(config)
+    assert data.schema == model.schema
+
+    batch = aislib.train.training_batch(data, aislib.schedules.get("uniform", interval=6), 0,
+                                        batch_size=2, window=32)
+    keys = [torch.nonzero(k).flatten().tolist() for k in batch.masked.keymask]
+    with torch.no_grad():
+        mine = model(batch.target, keys=keys)
+    theirs = cpp_forward(ckpt, batch.target, keys, tmp_path / "fwd")
+    for name, t in theirs.items():
+        assert torch.allclose(getattr(mine, name), t, rtol=0, atol=1e-6), name
+
+    with open(results / "tiny_heads.csv") as f:
+        table = {(r["model"], r["set"], r["metric"]): float(r["mean"]) for r in csv.DictReader(f)}
+    for s in aislib.train.build_eval_sets(config, data):
+        scores = aislib.eval.evaluate_sequences(s.sequences, model, data.schema)
+        assert scores["stl1"] == pytest.approx(table[("ais", s.name, "stl1")], abs=2e-6)
+        assert scores["npss"] == pytest.approx(table[("ais", s.name, "npss")], abs=2e-6)
+        slerp = aislib.eval.evaluate_sequences(s.sequences, "slerp", data.schema)
+        assert slerp["stl1"] == pytest.approx(table[("slerp", s.name, "stl1")], abs=2e-6)
