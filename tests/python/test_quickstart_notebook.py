@@ -1,9 +1,12 @@
 """examples/quickstart.ipynb runs headless (nbclient); any failing cell fails the test."""
+import os
+import pathlib
 import time
 
 import nbformat
 from nbclient import NotebookClient
 
+import aislib
 from bindings_support import REPO, data_dir
 
 
@@ -17,6 +20,12 @@ def test_quickstart_notebook_runs_headless(tmp_path, monkeypatch):
     monkeypatch.setenv("AISLIB_DATA_DIR", str(data_dir()))
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
+    # The kernel runs in examples/: make PYTHONPATH absolute (PYTHONPATH=build/python is relative
+    # to the repository) and put this aislib first.
+    paths = [str(pathlib.Path(aislib.__file__).resolve().parents[1])]
+    paths += [str(pathlib.Path(p).resolve()) for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
+              if p]
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(paths))
     start = time.time()
     client = NotebookClient(nb, timeout=170, kernel_name="python3",
                             resources={"metadata": {"path": str(path.parent)}})
