@@ -36,7 +36,12 @@ data::SyntheticOptions synthetic_options(const py::kwargs& kwargs) {
             "SyntheticOptions: unknown argument '" + k + "' (known: " + names + ")");
     }
   }
-  auto o = data::SyntheticOptions::from_json(j);
+  data::SyntheticOptions o;
+  try {
+    o = data::SyntheticOptions::from_json(j);
+  } catch (const nlohmann::json::exception& e) {
+    raise(PyExc_TypeError, std::string("SyntheticOptions: ") + e.what());
+  }
   o.style = style;
   o.validate();
   return o;

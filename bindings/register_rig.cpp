@@ -163,7 +163,9 @@ void register_rig(py::module_& root) {
           "normalise",
           [](const rig::Normalizer& n, const at::Tensor& pose) {
             ShapeCheck check;
-            if (n.defined()) check.bind("D", n.mean().size(0), "D of the normaliser");
+            if (!n.defined())
+              raise(PyExc_ValueError, "the normaliser is empty: use Normalizer.fit");
+            check.bind("D", n.mean().size(0), "D of the normaliser");
             check(pose, "pose", {"...", "D"}, DtypeKind::kFloat);
             py::gil_scoped_release release;
             return n.normalise(pose);
@@ -173,7 +175,9 @@ void register_rig(py::module_& root) {
           "denormalise",
           [](const rig::Normalizer& n, const at::Tensor& pose) {
             ShapeCheck check;
-            if (n.defined()) check.bind("D", n.mean().size(0), "D of the normaliser");
+            if (!n.defined())
+              raise(PyExc_ValueError, "the normaliser is empty: use Normalizer.fit");
+            check.bind("D", n.mean().size(0), "D of the normaliser");
             check(pose, "pose", {"...", "D"}, DtypeKind::kFloat);
             py::gil_scoped_release release;
             return n.denormalise(pose);

@@ -31,6 +31,9 @@ void rng_from(const py::object& obj, RngArg& out) {
   } else if (py::isinstance<sch::Rng>(obj)) {
     out.rng = obj.cast<sch::Rng*>();
   } else if (py::isinstance<py::int_>(obj)) {
+    if (obj.cast<py::int_>() < py::int_(0)) {
+      raise(PyExc_ValueError, "argument 'rng': a seed must be a non-negative integer");
+    }
     out.local.seed(obj.cast<uint64_t>());
   } else {
     raise(PyExc_TypeError, "argument 'rng': expected an aislib.schedules.Rng, an int seed or None");

@@ -126,3 +126,22 @@ def test_synthetic_generator():
         aislib.data.SyntheticCharacter(pose_dims=48)
     with pytest.raises(aislib.ConfigError):
         aislib.data.SyntheticCharacter(pose_dim=10)
+
+
+def test_edge_cases_raise_python_errors():
+    with pytest.raises(ValueError, match="the normaliser is empty"):
+        aislib.rig.Normalizer().normalise(torch.zeros(3, 6))
+    with pytest.raises(ValueError, match="argument 'rng': a seed must be a non-negative integer"):
+        aislib.schedules.get("random").select(frames=10, rng=-1)
+    with pytest.raises(TypeError, match="SyntheticOptions"):
+        aislib.data.SyntheticCharacter(pose_dim="x")
+    with pytest.raises(aislib.DataError, match="needs the dense sequence"):
+        aislib.schedules.get("dba").select(clip=aislib.rig.Clip())
+    with pytest.raises(ValueError, match=r"argument 'batch.s0': expected a float32 tensor"):
+        aislib.build_model({"rig": {"rotations": 1}}).forward_batch(aislib.rig.MaskedBatch())
+    seq = aislib.eval.EvalSequence("a", torch.zeros(5, 6), [0, 4])
+    schema = aislib.build_model({"rig": {"rotations": 1}}).schema
+    with pytest.raises(ZeroDivisionError):  # a callable's own exception comes back as itself
+        aislib.eval.evaluate_sequences([seq], lambda batch, s: 1 / 0, schema)
+    with pytest.raises(aislib.DataError, match="another shape"):
+        aislib.eval.evaluate_sequences([seq], lambda batch, s: torch.zeros(1), schema)
