@@ -1,6 +1,7 @@
 #pragma once
 // One register function per area; module.cpp calls them in order (types used by later areas are
-// registered first, so that docstrings name them in Python terms).
+// registered first, so that docstrings name them in Python terms). A new area adds its
+// declaration here and one call in module.cpp; bindings/*.cpp is globbed by CMake.
 
 #include <pybind11/pybind11.h>
 
