@@ -126,8 +126,8 @@ at::Tensor ShapeCheck::operator()(const at::Tensor& t, const std::string& arg,
   }
   if (!ok) {
     raise(PyExc_TypeError, "argument '" + arg + "': expected " + std::string(kind_name(kind)) +
-                               " tensor of shape " + want + ", got " +
-                               dtype_name(st) + " " + shape_string(t.sizes()));
+                               " tensor of shape " + want + ", got " + dtype_name(st) + " " +
+                               shape_string(t.sizes()));
   }
   const bool ellipsis = !dims.empty() && dims.front() == "...";
   const size_t fixed = dims.size() - (ellipsis ? 1 : 0);
