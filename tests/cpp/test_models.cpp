@@ -16,6 +16,7 @@
 #include "aislib/rig/clip.h"
 #include "aislib/rig/masking.h"
 #include "aislib/train/loss.h"
+#include "model_checks.h"
 #include "support.h"
 
 using namespace aislib;
@@ -37,6 +38,17 @@ config::ModelConfig tiny_config(const std::string& encoder, const std::string& h
   c.head.name = head;
   c.head.mlp.depth = 2;
   c.head.mlp.width = 16;
+  // The state-of-the-art baselines at toy sizes (tests/cpp/test_sota.cpp checks them further).
+  c.encoder.delta_interpolator = {/*width*/ 16, /*blocks*/ 2, /*heads*/ 2, /*mlp_layers*/ 2,
+                                  /*dropout*/ 0.0, /*embedding_dim*/ 4, /*table_size*/ 8};
+  c.encoder.citl = {/*width*/ 16, /*heads*/ 2, /*layers*/ 1, 1, 1, /*feedforward*/ 32,
+                    /*dropout*/ 0.0, /*max_distance*/ 8};
+  c.head.condmdi.width = 8;
+  c.head.condmdi.multipliers = {1, 2};
+  c.head.condmdi.groups = 4;
+  c.head.condmdi.dropout = 0.0;
+  c.head.condmdi.diffusion_steps = 20;
+  c.head.condmdi.sample_steps = 3;
   c.rig.rotations = 1;
   c.rig.translations = 2;
   return c;
@@ -72,8 +84,6 @@ Example random_example(const rig::RigSchema& schema, int64_t n = 12) {
   return e;
 }
 
-bool finite(const torch::Tensor& t) { return torch::isfinite(t).all().item<bool>(); }
-
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() /
           ("aislib_test_models_" + std::to_string(::getpid()) + "_" + name))
@@ -91,13 +101,14 @@ std::vector<std::string> all_encoders() { return models::encoder_registry().name
 }  // namespace
 
 TEST_CASE("registries list every built-in, case-insensitively, and reject duplicates", "[models]") {
-  CHECK(all_heads() == std::vector<std::string>{"ais", "direct", "fixed_gate", "interp_offset",
-                                                "interp_only", "linear6d_offset", "previous_offset",
-                                                "slerp_offset"});
-  CHECK(all_encoders() == std::vector<std::string>{"bilstm", "transformer"});
+  CHECK(all_heads() == std::vector<std::string>{"ais", "condmdi", "direct", "fixed_gate",
+                                                "interp_offset", "interp_only", "linear6d_offset",
+                                                "previous_offset", "slerp_offset"});
+  CHECK(all_encoders() == std::vector<std::string>{"bilstm", "citl", "delta_interpolator",
+                                                   "identity", "transformer"});
   CHECK(models::head_registry().contains("AIS"));
   CHECK_THROWS_WITH(models::head_registry().get("aiss"),
-                    "unknown head 'aiss' (known: ais, direct, fixed_gate, interp_offset, "
+                    "unknown head 'aiss' (known: ais, condmdi, direct, fixed_gate, interp_offset, "
                     "interp_only, linear6d_offset, previous_offset, slerp_offset)");
   models::HeadRegistry local("head");
   local.add("Mine", "a test head", [](const models::HeadOptions& o) {
@@ -109,46 +120,13 @@ TEST_CASE("registries list every built-in, case-insensitively, and reject duplic
 
 TEST_CASE("every head with every encoder: shape, finite, gradients, seed, save/load", "[models]") {
   const auto schema = tiny_schema();
-  const int64_t d = schema.pose_dim();
   for (const auto& encoder : all_encoders()) {
     for (const auto& head : all_heads()) {
       INFO("encoder " << encoder << ", head " << head);
       const auto config = tiny_config(encoder, head);
       torch::manual_seed(11);
       auto ex = random_example(schema);
-      torch::manual_seed(3);
-      auto model = models::build_model(config, schema);
-      auto out = model->forward(ex.batch);
-
-      REQUIRE(out.p_pred.sizes() == torch::IntArrayRef({3, 12, d}));
-      CHECK(finite(out.p_pred));
-      for (const auto* diag : {&out.alpha, &out.beta, &out.p_interp, &out.p_synth}) {
-        if (diag->defined()) {
-          CHECK(diag->sizes() == out.p_pred.sizes());
-          CHECK(finite(*diag));
-        }
-      }
-
-      // A random projection of the output, so that no gradient cancels by symmetry.
-      auto weights = torch::randn(out.p_pred.sizes());
-      (out.p_pred * weights).sum().backward();
-      for (const auto& p : model->named_parameters()) {
-        INFO("parameter " << p.key());
-        REQUIRE(p.value().grad().defined());
-        CHECK(p.value().grad().abs().max().item<float>() > 0);
-      }
-
-      torch::manual_seed(3);
-      auto again = models::build_model(config, schema);
-      CHECK(torch::equal(again->forward(ex.batch).p_pred, out.p_pred));
-
-      model->eval();
-      const auto path = temp_path(encoder + "_" + head + ".ckpt");
-      models::save_checkpoint(path, *model, config, schema);
-      auto ck = models::load_checkpoint(path);
-      std::filesystem::remove(path);
-      torch::NoGradGuard no_grad;
-      CHECK(torch::equal(ck.model->forward(ex.batch).p_pred, model->forward(ex.batch).p_pred));
+      testing::check_model_contract(config, schema, ex.batch, encoder + "_" + head);
     }
   }
 }
@@ -570,6 +548,9 @@ TEST_CASE("every head learns: loss drops 10x within a few hundred Adam steps",
       train::loss_frame_mask(ex.batch.valid, ex.batch.keymask, train::LossFrames::kNonKeyposes);
   const auto start = std::chrono::steady_clock::now();
   for (const auto& head : all_heads()) {
+    // The diffusion head learns x0 from noised targets (forward_train), not through its sampler:
+    // test_sota.cpp has its learning test.
+    if (head == "condmdi") continue;
     INFO("head " << head);
     auto config = tiny_config("bilstm", head);
     config.encoder.bilstm.hidden = 32;

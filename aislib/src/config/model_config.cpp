@@ -48,6 +48,100 @@ TransformerConfig read_transformer(Section s) {
   return c;
 }
 
+DeltaInterpolatorConfig read_delta_interpolator(Section s) {
+  DeltaInterpolatorConfig c;
+  c.width = s.integer("width", c.width, Bounds<int64_t>::at_least(1));
+  c.blocks = s.integer("blocks", c.blocks, Bounds<int64_t>::at_least(1));
+  c.heads = s.integer("heads", c.heads, Bounds<int64_t>::at_least(1));
+  c.mlp_layers = s.integer("mlp_layers", c.mlp_layers, Bounds<int64_t>::at_least(1));
+  c.dropout = s.number("dropout", c.dropout, Bounds<double>::half_open(0.0, 1.0));
+  c.embedding_dim = s.integer("embedding_dim", c.embedding_dim, Bounds<int64_t>::at_least(1));
+  c.table_size = s.integer("table_size", c.table_size, Bounds<int64_t>::at_least(2));
+  if (c.embedding_dim % 2 != 0) {
+    s.report("embedding_dim", "must be even (sinusoidal time features), got " +
+                                  std::to_string(c.embedding_dim));
+  }
+  if (c.width % c.heads != 0) {
+    s.report("heads", "must divide the width (" + std::to_string(c.width) + "), got " +
+                          std::to_string(c.heads));
+  }
+  s.finish();
+  return c;
+}
+
+CitlConfig read_citl(Section s) {
+  CitlConfig c;
+  c.width = s.integer("width", c.width, Bounds<int64_t>::at_least(1));
+  c.heads = s.integer("heads", c.heads, Bounds<int64_t>::at_least(1));
+  c.encoder_layers = s.integer("encoder_layers", c.encoder_layers, Bounds<int64_t>::at_least(1));
+  c.generator_layers =
+      s.integer("generator_layers", c.generator_layers, Bounds<int64_t>::at_least(1));
+  c.decoder_layers = s.integer("decoder_layers", c.decoder_layers, Bounds<int64_t>::at_least(1));
+  c.feedforward = s.integer("feedforward", c.feedforward, Bounds<int64_t>::at_least(1));
+  c.dropout = s.number("dropout", c.dropout, Bounds<double>::half_open(0.0, 1.0));
+  c.max_distance = s.integer("max_distance", c.max_distance, Bounds<int64_t>::at_least(1));
+  if (c.width % c.heads != 0) {
+    s.report("heads", "must divide the width (" + std::to_string(c.width) + "), got " +
+                          std::to_string(c.heads));
+  }
+  s.finish();
+  return c;
+}
+
+DiffusionConfig read_diffusion(Section s) {
+  DiffusionConfig c;
+  c.width = s.integer("width", c.width, Bounds<int64_t>::at_least(1));
+  if (s.has("multipliers")) {
+    std::vector<int64_t> multipliers;
+    for (const auto& m : s.strings("multipliers", {})) {
+      size_t used = 0;
+      int64_t v = 0;
+      try {
+        v = std::stoll(m, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != m.size() || v < 1) {
+        s.report("multipliers", "expected a list of positive integers, got '" + m + "'");
+        multipliers.clear();
+        break;
+      }
+      multipliers.push_back(v);
+    }
+    if (!multipliers.empty()) c.multipliers = multipliers;
+  }
+  c.groups = s.integer("groups", c.groups, Bounds<int64_t>::at_least(1));
+  c.dropout = s.number("dropout", c.dropout, Bounds<double>::half_open(0.0, 1.0));
+  c.diffusion_steps = s.integer("diffusion_steps", c.diffusion_steps, Bounds<int64_t>::at_least(1));
+  c.sampler = s.choice("sampler", c.sampler, {"ddpm", "ddim"}, "sampler");
+  c.sample_steps = s.integer("sample_steps", c.sample_steps, Bounds<int64_t>::at_least(1));
+  c.guidance = s.number("guidance", c.guidance, Bounds<double>::at_least(0.0));
+  c.uncond_prob = s.number("uncond_prob", c.uncond_prob, Bounds<double>::half_open(0.0, 1.0));
+  c.seed = s.integer("seed", c.seed, Bounds<int64_t>::at_least(0));
+  if (c.width % 2 != 0) {
+    s.report("width", "must be even (sinusoidal time embedding), got " + std::to_string(c.width));
+  }
+  if (c.width % c.groups != 0) {
+    s.report("groups", "must divide the width (" + std::to_string(c.width) + "), got " +
+                           std::to_string(c.groups));
+  }
+  if (c.sample_steps > c.diffusion_steps) {
+    s.report("sample_steps", "must not exceed diffusion_steps (" +
+                                 std::to_string(c.diffusion_steps) + "), got " +
+                                 std::to_string(c.sample_steps));
+  }
+  for (int64_t m : c.multipliers) {
+    if ((c.width * m) % c.groups != 0) {
+      s.report("groups", "must divide every level's channels (width " + std::to_string(c.width) +
+                             " x multiplier " + std::to_string(m) + "), got " +
+                             std::to_string(c.groups));
+      break;
+    }
+  }
+  s.finish();
+  return c;
+}
+
 RigConfig read_rig(Section s) {
   RigConfig c;
   c.schema_file = s.string("schema", c.schema_file);
@@ -79,11 +173,14 @@ ModelConfig read_model_config(Section model, const ModelChoices& choices) {
   c.encoder.name = enc.choice("name", c.encoder.name, choices.encoders, "encoder");
   c.encoder.bilstm = read_bilstm(enc.section("bilstm"));
   c.encoder.transformer = read_transformer(enc.section("transformer"));
+  c.encoder.delta_interpolator = read_delta_interpolator(enc.section("delta_interpolator"));
+  c.encoder.citl = read_citl(enc.section("citl"));
   enc.finish();
 
   Section head = model.section("head");
   c.head.name = head.choice("name", c.head.name, choices.heads, "head");
   c.head.mlp = read_mlp(head.section("mlp"), choices);
+  c.head.condmdi = read_diffusion(head.section("condmdi"));
   head.finish();
 
   c.enforce_keyposes = model.boolean("enforce_keyposes", c.enforce_keyposes);
@@ -100,6 +197,9 @@ nlohmann::json to_json(const ModelConfig& c) {
   const auto& b = c.encoder.bilstm;
   const auto& t = c.encoder.transformer;
   const auto& m = c.head.mlp;
+  const auto& di = c.encoder.delta_interpolator;
+  const auto& ci = c.encoder.citl;
+  const auto& df = c.head.condmdi;
   return {
       {"rig", rig},
       {"encoder",
@@ -117,14 +217,42 @@ nlohmann::json to_json(const ModelConfig& c) {
           {"dropout", t.dropout},
           {"positions", t.positions},
           {"max_length", t.max_length},
-          {"activation", t.activation}}}}},
+          {"activation", t.activation}}},
+        {"delta_interpolator",
+         {{"width", di.width},
+          {"blocks", di.blocks},
+          {"heads", di.heads},
+          {"mlp_layers", di.mlp_layers},
+          {"dropout", di.dropout},
+          {"embedding_dim", di.embedding_dim},
+          {"table_size", di.table_size}}},
+        {"citl",
+         {{"width", ci.width},
+          {"heads", ci.heads},
+          {"encoder_layers", ci.encoder_layers},
+          {"generator_layers", ci.generator_layers},
+          {"decoder_layers", ci.decoder_layers},
+          {"feedforward", ci.feedforward},
+          {"dropout", ci.dropout},
+          {"max_distance", ci.max_distance}}}}},
       {"head",
        {{"name", c.head.name},
         {"mlp",
          {{"depth", m.depth},
           {"width", m.width},
           {"activation", m.activation},
-          {"dropout", m.dropout}}}}},
+          {"dropout", m.dropout}}},
+        {"condmdi",
+         {{"width", df.width},
+          {"multipliers", df.multipliers},
+          {"groups", df.groups},
+          {"dropout", df.dropout},
+          {"diffusion_steps", df.diffusion_steps},
+          {"sampler", df.sampler},
+          {"sample_steps", df.sample_steps},
+          {"guidance", df.guidance},
+          {"uncond_prob", df.uncond_prob},
+          {"seed", df.seed}}}}},
       {"enforce_keyposes", c.enforce_keyposes},
   };
 }

@@ -69,7 +69,8 @@ HeadOptions head_options(const config::HeadConfig& head, int64_t hidden_dim,
       .mlp_depth(head.mlp.depth)
       .mlp_width(head.mlp.width)
       .mlp_activation(head.mlp.activation)
-      .mlp_dropout(head.mlp.dropout);
+      .mlp_dropout(head.mlp.dropout)
+      .diffusion(head.condmdi);
 }
 
 Model build_model(const config::ModelConfig& config, const rig::RigSchema& schema) {

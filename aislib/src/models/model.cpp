@@ -34,7 +34,13 @@ ModelImpl::ModelImpl(std::shared_ptr<Encoder> encoder_, std::shared_ptr<Head> he
   head = register_module("head", head);
 }
 
-ModelOutput ModelImpl::forward(const rig::MaskedBatch& batch) {
+ModelOutput ModelImpl::forward(const rig::MaskedBatch& batch) { return run(batch, nullptr); }
+
+ModelOutput ModelImpl::forward_train(const rig::MaskedBatch& batch, const torch::Tensor& target) {
+  return run(batch, &target);
+}
+
+ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* target) {
   if (!batch.s0.defined() || batch.s0.dim() != 3) {
     throw std::invalid_argument("model input s0: expected [B, N, D+1]");
   }
@@ -46,8 +52,9 @@ ModelOutput ModelImpl::forward(const rig::MaskedBatch& batch) {
   expect_shape(batch.valid, "valid", {b, n});
   expect_shape(batch.lengths, "lengths", {b});
 
+  if (target) expect_shape(*target, "target", {b, n, d});
   auto h = encoder->forward(batch.s0, batch.lengths);
-  ModelOutput out = head->forward(h, batch);
+  ModelOutput out = target ? head->forward_train(h, batch, *target) : head->forward(h, batch);
   if (out.p_pred.size(-1) != d) {
     throw std::invalid_argument(
         fmt::format("the head predicts D = {} but the batch has D = {}", out.p_pred.size(-1), d));

@@ -6,8 +6,12 @@
 
 #include "aislib/models/ais_head.h"
 #include "aislib/models/bilstm_encoder.h"
+#include "aislib/models/citl.h"
+#include "aislib/models/condmdi.h"
+#include "aislib/models/delta_interpolator.h"
 #include "aislib/models/direct_head.h"
 #include "aislib/models/fixed_gate_head.h"
+#include "aislib/models/identity_encoder.h"
 #include "aislib/models/interp_offset_head.h"
 #include "aislib/models/interp_only_head.h"
 #include "aislib/models/linear6d_offset_head.h"
@@ -49,6 +53,32 @@ std::shared_ptr<Encoder> build_transformer(const config::EncoderConfig& c, int64
           .gelu(t.activation == "gelu"));
 }
 
+std::shared_ptr<Encoder> build_delta_interpolator(const config::EncoderConfig& c,
+                                                  int64_t input_dim) {
+  const auto& d = c.delta_interpolator;
+  return std::make_shared<DeltaInterpolatorImpl>(DeltaInterpolatorOptions(input_dim)
+                                                     .width(d.width)
+                                                     .blocks(d.blocks)
+                                                     .heads(d.heads)
+                                                     .mlp_layers(d.mlp_layers)
+                                                     .dropout(d.dropout)
+                                                     .embedding_dim(d.embedding_dim)
+                                                     .table_size(d.table_size));
+}
+
+std::shared_ptr<Encoder> build_citl(const config::EncoderConfig& c, int64_t input_dim) {
+  const auto& t = c.citl;
+  return std::make_shared<CitlImpl>(CitlOptions(input_dim)
+                                        .width(t.width)
+                                        .heads(t.heads)
+                                        .encoder_layers(t.encoder_layers)
+                                        .generator_layers(t.generator_layers)
+                                        .decoder_layers(t.decoder_layers)
+                                        .feedforward(t.feedforward)
+                                        .dropout(t.dropout)
+                                        .max_distance(t.max_distance));
+}
+
 template <typename HeadImpl>
 HeadBuilder head_builder() {
   return [](const HeadOptions& o) { return std::make_shared<HeadImpl>(o); };
@@ -57,6 +87,14 @@ HeadBuilder head_builder() {
 void register_builtin_encoders(EncoderRegistry& r) {
   r.add("bilstm", "multi-layer bidirectional LSTM (paper)", build_bilstm);
   r.add("transformer", "Transformer encoder with a key-padding mask", build_transformer);
+  r.add("delta_interpolator", "Delta-Interpolator Transformer (Oreshkin et al. 2022)",
+        build_delta_interpolator);
+  r.add("citl", "CITL keyframe encoder + token generator + decoder (Mo et al. 2023)",
+        build_citl);
+  r.add("identity", "h = S0 (for the diffusion head)",
+        [](const config::EncoderConfig&, int64_t input_dim) {
+          return std::make_shared<IdentityEncoderImpl>(input_dim);
+        });
 }
 
 void register_builtin_heads(HeadRegistry& r) {
@@ -70,6 +108,8 @@ void register_builtin_heads(HeadRegistry& r) {
   r.add("interp_offset", "learned interpolation + synthesis", head_builder<InterpOffsetHeadImpl>());
   r.add("fixed_gate", "0.5 learned interpolation + 0.5 synthesis",
         head_builder<FixedGateHeadImpl>());
+  r.add("condmdi", "conditional diffusion, 1-D U-Net, x0 prediction (Cohan et al. 2024)",
+        head_builder<CondMdiHeadImpl>());
 }
 
 }  // namespace

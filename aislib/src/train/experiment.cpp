@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -29,6 +30,9 @@ namespace fs = std::filesystem;
 
 namespace aislib::train {
 namespace {
+
+// Variant "name@tag" (the same model on other data, e.g. "citl@lafan1") is reported in row "name".
+std::string row_of(const std::string& variant) { return variant.substr(0, variant.find('@')); }
 
 std::string run_dir_of(const ExperimentOptions& o, const ExperimentSpec& spec, const std::string& variant,
                        uint64_t seed) {
@@ -262,6 +266,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
   for (const auto& [variant, cfg] : spec.runs) {
     const std::string dir = run_dir_of(options, spec, variant, cfg.train.seed);
     auto data = data_for(cfg);
+    const std::string row = row_of(variant);
     if (!fs::exists(dir + "/done")) {
       TrainerOptions to;
       to.run_dir = dir;
@@ -284,30 +289,38 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
     for (const auto& set : sets) {
       if (!ev.contains(set.name)) {
         if (!predictor) predictor = checkpoint_predictor(dir + "/best.ckpt");
+        const auto start = std::chrono::steady_clock::now();
         const auto s = evaluate(predictor, data->schema, set, cfg.eval.batch_size);
+        // Inference time per sequence (e.g. a diffusion sampler's cost), kept beside the scores.
+        const double per_sequence = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() /
+                                    static_cast<double>(std::max<int64_t>(1, s.sequences));
+        core::log_info("{} {}: {:.3f} s per sequence", cfg.name, set.name, per_sequence);
         ev[set.name] = {{"stl1", s.stl1}, {"npss", s.npss}, {"l1", s.l1}, {"sequences", s.sequences},
-                        {"frames", s.frames}, {"keyposes", s.keyposes}};
+                        {"frames", s.frames}, {"keyposes", s.keyposes}, {"seconds_per_sequence", per_sequence}};
         changed = true;
       }
       SetScore score;
       score.stl1 = ev[set.name]["stl1"].get<double>();
       score.npss = ev[set.name]["npss"].get<double>();
       score.l1 = ev[set.name]["l1"].get<double>();
-      result.scores[variant][set.name].push_back(score);
+      result.scores[row][set.name].push_back(score);
     }
     if (auto bench = lafan1_for(cfg)) {
       if (!predictor) predictor = checkpoint_predictor(dir + "/best.ckpt");
-      changed |= score_lafan1(variant, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), &ev);
+      changed |= score_lafan1(row, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), &ev);
     }
     if (changed) core::write_file_atomic(eval_path, ev.dump(2) + "\n");
-    if (std::find(result.rows.begin(), result.rows.end(), variant) == result.rows.end()) result.rows.push_back(variant);
+    if (std::find(result.rows.begin(), result.rows.end(), row) == result.rows.end()) result.rows.push_back(row);
     for (const auto& set : sets) {
       if (std::find(result.sets.begin(), result.sets.end(), set.name) == result.sets.end()) result.sets.push_back(set.name);
     }
   }
-  // 3. Classical baselines on the first run's sets.
-  if (!spec.runs.empty()) {
-    const auto& cfg = spec.runs.front().second;
+  // 3. Classical baselines on the sets of every distinct data + evaluation section (e.g. the
+  // generated data and LaFAN1), each scored once.
+  std::set<std::string> baseline_groups;
+  for (const auto& [variant, cfg] : spec.runs) {
+    const auto j = to_json(cfg);
+    if (!baseline_groups.insert(j.at("data").dump() + j.at("eval").dump()).second) continue;
     auto data = data_for(cfg);
     const auto& sets = sets_for(cfg, *data);
     auto bench = lafan1_for(cfg);
@@ -319,7 +332,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
         // Interp and Zero-V (keys at frames 9 and 10+n).
         score_lafan1(b, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), nullptr);
       }
-      result.rows.push_back(b);
+      if (std::find(result.rows.begin(), result.rows.end(), b) == result.rows.end()) result.rows.push_back(b);
     }
   }
   result.markdown = format_markdown(result, spec.name + " (" + spec.scale + ")");

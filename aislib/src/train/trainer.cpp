@@ -352,7 +352,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
     set_lr(*optimizer, lr);
     // Dropout draws from torch's generator: seed it per step so that a resumed run matches.
     torch::manual_seed(schedules::derive_seed(tc.seed, static_cast<uint64_t>(st.step) + (1ull << 40)));
-    auto out = model->forward(batch.masked);
+    auto out = model->forward_train(batch.masked, batch.target);
     auto l = loss->forward(out.p_pred, batch.target, batch.masked.valid, batch.masked.keymask);
     const double lv = l.item<double>();
     if (!std::isfinite(lv)) {

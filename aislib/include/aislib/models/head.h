@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "aislib/config/model_config.h"
 #include "aislib/models/mlp.h"
 #include "aislib/rig/masking.h"
 #include "aislib/rig/schema.h"
@@ -47,6 +48,8 @@ struct HeadOptions {
   TORCH_ARG(int64_t, mlp_width) = 256;
   TORCH_ARG(std::string, mlp_activation) = "relu";
   TORCH_ARG(double, mlp_dropout) = 0.0;
+  /// The settings of the diffusion head (condmdi); other heads ignore them.
+  TORCH_ARG(config::DiffusionConfig, diffusion) = {};
 };
 
 class Head : public torch::nn::Module {
@@ -54,6 +57,14 @@ class Head : public torch::nn::Module {
   /// h [B, N, H] (0 on padding); from `batch`: p_prev, p_next [B, N, D], w [B, N], keymask and
   /// valid [B, N] bool. Returns p_pred and the head's diagnostics, all [B, N, D].
   virtual ModelOutput forward(const torch::Tensor& h, const rig::MaskedBatch& batch) = 0;
+  /// The prediction the training loss compares with `target` [B, N, D]. Deterministic heads
+  /// ignore the target (the default: forward). A generative head whose objective needs the
+  /// ground truth overrides it (condmdi: noises the target and predicts x0 back).
+  virtual ModelOutput forward_train(const torch::Tensor& h, const rig::MaskedBatch& batch,
+                                    const torch::Tensor& target) {
+    (void)target;
+    return forward(h, batch);
+  }
   /// The registry name of the head ("ais", "direct", ...).
   virtual std::string name() const = 0;
 };

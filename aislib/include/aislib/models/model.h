@@ -30,12 +30,19 @@ class ModelImpl : public torch::nn::Module {
   /// Returns p_pred [B, N, D] and the head's diagnostics; every output is 0 on padding frames.
   /// Throws std::invalid_argument naming the tensor on a shape mismatch.
   ModelOutput forward(const rig::MaskedBatch& batch);
+  /// The training prediction: as forward, but the head sees the ground truth target [B, N, D]
+  /// (Head::forward_train). The same as forward for every deterministic head. The trainer calls
+  /// this; evaluation calls forward.
+  ModelOutput forward_train(const rig::MaskedBatch& batch, const torch::Tensor& target);
 
   std::shared_ptr<Encoder> encoder;
   std::shared_ptr<Head> head;
   ModelOptions options;
 
   void pretty_print(std::ostream& stream) const override;
+
+ private:
+  ModelOutput run(const rig::MaskedBatch& batch, const torch::Tensor* target);
 };
 TORCH_MODULE(Model);
 

@@ -1,0 +1,53 @@
+# The paper's comparison with the state of the art: AIS-BiLSTM against Δ-Interpolator, CITL and
+# CondMDI (and the classical SLERP and spline), retrained on the same data with the same
+# preprocessing and loss (uncertainty-weighted L1), each with its own original training schedule:
+# DBA + augmentation level 2 (AIS-BiLSTM), a keypose every 5 frames (Δ-Interpolator), random
+# keyframes (CITL, CondMDI). Left: the Algo, Rand and Prod sets of the generated production-style
+# data. Right: the LaFAN1 protocol (gaps 5/15/30/45), where every model is trained with the
+# benchmark's random schedule (variants "<row>@lafan1"); CondMDI is not run there (as in the paper).
+#   ais run experiments/table_sota.yaml scale=quick     # ~15-20 min on 2 shared cores
+#   ais run experiments/table_sota.yaml scale=paper --jobs 4
+# Model sizes per scale: docs/baselines.md (the same values as model_*_{quick,paper}.yaml).
+defaults: base.yaml
+experiment:
+  name: table_sota
+  seeds: [0]
+  scale: quick
+  scales:
+    quick: [train.steps=600, train.val_every=200, train.threads=1,
+            model.encoder.delta_interpolator.width=64, model.encoder.delta_interpolator.blocks=2,
+            model.encoder.delta_interpolator.heads=4, model.encoder.delta_interpolator.dropout=0.1,
+            model.encoder.delta_interpolator.embedding_dim=16, model.encoder.delta_interpolator.table_size=64,
+            model.encoder.citl.width=64, model.encoder.citl.heads=4, model.encoder.citl.encoder_layers=1,
+            model.encoder.citl.generator_layers=1, model.encoder.citl.decoder_layers=1,
+            model.encoder.citl.feedforward=128, model.encoder.citl.max_distance=64,
+            model.head.condmdi.width=32, "model.head.condmdi.multipliers=[1, 2, 2]", model.head.condmdi.groups=8,
+            model.head.condmdi.sampler=ddim, model.head.condmdi.sample_steps=20]
+    paper: [data.generator.hours=8.5, data.generator.pose_dim=596, data.window=224, data.eval_window=224,
+            data.eval_stride=224, model.encoder.bilstm.hidden=256, model.head.mlp.width=256,
+            train.steps=100000, train.val_every=2000, train.optim.lr=0.001, train.workers=4,
+            model.head.condmdi.sampler=ddpm, model.head.condmdi.sample_steps=1000]
+  variants:
+    ais_bilstm: [model.head.name=ais, schedule.name=dba, schedule.augmentation=2]
+    delta_interpolator: [model.encoder.name=delta_interpolator, model.head.name=slerp_offset,
+                                model.head.mlp.depth=1, schedule.name=uniform, schedule.interval=5,
+                                schedule.augmentation=0]
+    citl: [model.encoder.name=citl, model.head.name=direct, model.head.mlp.depth=1,
+                 schedule.name=random, schedule.ratio=0.85, schedule.augmentation=0]
+    condmdi: [model.encoder.name=identity, model.head.name=condmdi, schedule.name=random,
+              schedule.ratio=0.9, schedule.augmentation=0]
+    # LaFAN1: subjects 1-4 to train, subject 5 to test, 65-frame windows, random keyposes (r = 0.8).
+    ais_bilstm@lafan1: [model.head.name=ais, "data.source=files",
+                        "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
+                        data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
+                        schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
+    delta_interpolator@lafan1: [model.encoder.name=delta_interpolator, model.head.name=slerp_offset,
+                                model.head.mlp.depth=1, "data.source=files",
+                                "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
+                                data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
+                                schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
+    citl@lafan1: [model.encoder.name=citl, model.head.name=direct, model.head.mlp.depth=1,
+                  "data.source=files", "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
+                  data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
+                  schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
+  baselines: [slerp, spline]
