@@ -109,8 +109,8 @@ TEST_CASE("model config errors are all collected, with paths, lines and suggesti
         "unknown key 'hiden'; did you mean 'hidden'? (known here: layers, hidden, dropout, "
         "input_projection)");
   CHECK(i[3].message ==
-        "unknown head 'aiss'; did you mean 'ais'? (known: ais, direct, fixed_gate, interp_offset, "
-        "interp_only, linear6d_offset, previous_offset, slerp_offset)");
+        "unknown head 'aiss'; did you mean 'ais'? (known: ais, condmdi, direct, fixed_gate, "
+        "interp_offset, interp_only, linear6d_offset, previous_offset, slerp_offset)");
   CHECK(i[4].message ==
         "unknown activation 'relu6'; did you mean 'relu'? (known: relu, gelu, leaky_relu, silu, "
         "tanh, elu)");
