@@ -39,10 +39,20 @@ config::ModelConfig tiny_config(const std::string& encoder, const std::string& h
   c.head.mlp.depth = 2;
   c.head.mlp.width = 16;
   // The state-of-the-art baselines at toy sizes (tests/cpp/test_sota.cpp checks them further).
-  c.encoder.delta_interpolator = {/*width*/ 16, /*blocks*/ 2, /*heads*/ 2, /*mlp_layers*/ 2,
-                                  /*dropout*/ 0.0, /*embedding_dim*/ 4, /*table_size*/ 8};
-  c.encoder.citl = {/*width*/ 16, /*heads*/ 2, /*layers*/ 1, 1, 1, /*feedforward*/ 32,
-                    /*dropout*/ 0.0, /*max_distance*/ 8};
+  c.encoder.delta_interpolator.width = 16;
+  c.encoder.delta_interpolator.blocks = 2;
+  c.encoder.delta_interpolator.heads = 2;
+  c.encoder.delta_interpolator.dropout = 0.0;
+  c.encoder.delta_interpolator.embedding_dim = 4;
+  c.encoder.delta_interpolator.table_size = 8;
+  c.encoder.citl.width = 16;
+  c.encoder.citl.heads = 2;
+  c.encoder.citl.encoder_layers = 1;
+  c.encoder.citl.generator_layers = 1;
+  c.encoder.citl.decoder_layers = 1;
+  c.encoder.citl.feedforward = 32;
+  c.encoder.citl.dropout = 0.0;
+  c.encoder.citl.max_distance = 8;
   c.head.condmdi.width = 8;
   c.head.condmdi.multipliers = {1, 2};
   c.head.condmdi.groups = 4;

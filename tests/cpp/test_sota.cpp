@@ -29,16 +29,24 @@ config::ModelConfig sota_config(const std::string& system) {
   c.rig.translations = 2;
   if (system == "delta") {
     c.encoder.name = "delta_interpolator";
-    c.encoder.delta_interpolator = {
-        /*width*/ 32,    /*blocks*/ 2,        /*heads*/ 4,      /*mlp_layers*/ 3,
-        /*dropout*/ 0.0, /*embedding_dim*/ 8, /*table_size*/ 16};
+    auto& d = c.encoder.delta_interpolator;
+    d.width = 32;
+    d.blocks = 2;
+    d.heads = 4;
+    d.dropout = 0.0;
+    d.embedding_dim = 8;
+    d.table_size = 16;
     c.head.name = "slerp_offset";
     c.head.mlp.depth = 1;  // the original's linear output heads
   } else if (system == "citl") {
     c.encoder.name = "citl";
-    c.encoder.citl = {/*width*/ 32,       /*heads*/ 4,        /*layers*/ 1, 1, 1,
-                      /*feedforward*/ 64,
-                      /*dropout*/ 0.0,    /*max_distance*/ 16};
+    auto& t = c.encoder.citl;
+    t.width = 32;
+    t.heads = 4;
+    t.encoder_layers = t.generator_layers = t.decoder_layers = 1;
+    t.feedforward = 64;
+    t.dropout = 0.0;
+    t.max_distance = 16;
     c.head.name = "direct";
     c.head.mlp.depth = 1;
   } else {

@@ -58,8 +58,8 @@ DeltaInterpolatorConfig read_delta_interpolator(Section s) {
   c.embedding_dim = s.integer("embedding_dim", c.embedding_dim, Bounds<int64_t>::at_least(1));
   c.table_size = s.integer("table_size", c.table_size, Bounds<int64_t>::at_least(2));
   if (c.embedding_dim % 2 != 0) {
-    s.report("embedding_dim", "must be even (sinusoidal time features), got " +
-                                  std::to_string(c.embedding_dim));
+    s.report("embedding_dim",
+             "must be even (sinusoidal time features), got " + std::to_string(c.embedding_dim));
   }
   if (c.width % c.heads != 0) {
     s.report("heads", "must divide the width (" + std::to_string(c.width) + "), got " +

@@ -89,8 +89,7 @@ void register_builtin_encoders(EncoderRegistry& r) {
   r.add("transformer", "Transformer encoder with a key-padding mask", build_transformer);
   r.add("delta_interpolator", "Delta-Interpolator Transformer (Oreshkin et al. 2022)",
         build_delta_interpolator);
-  r.add("citl", "CITL keyframe encoder + token generator + decoder (Mo et al. 2023)",
-        build_citl);
+  r.add("citl", "CITL keyframe encoder + token generator + decoder (Mo et al. 2023)", build_citl);
   r.add("identity", "h = S0 (for the diffusion head)",
         [](const config::EncoderConfig&, int64_t input_dim) {
           return std::make_shared<IdentityEncoderImpl>(input_dim);

@@ -52,13 +52,13 @@ struct DeltaInterpolatorConfig {
 /// CITL (Mo et al. 2023): keyframe encoder, intermediate-token generator, decoder.
 struct CitlConfig {
   int64_t width = 512;
-  int64_t heads = 8;              ///< divide width
-  int64_t encoder_layers = 8;     ///< keyframe encoder
-  int64_t generator_layers = 8;   ///< intermediate-token generator
-  int64_t decoder_layers = 8;     ///< decoder
-  int64_t feedforward = 2048;     ///< hidden width of every feed-forward block
+  int64_t heads = 8;             ///< divide width
+  int64_t encoder_layers = 8;    ///< keyframe encoder
+  int64_t generator_layers = 8;  ///< intermediate-token generator
+  int64_t decoder_layers = 8;    ///< decoder
+  int64_t feedforward = 2048;    ///< hidden width of every feed-forward block
   double dropout = 0.1;
-  int64_t max_distance = 128;     ///< relative positions are clipped to [-max_distance, max_distance]
+  int64_t max_distance = 128;  ///< relative positions are clipped to [-max_distance, max_distance]
 };
 
 struct EncoderConfig {
@@ -72,16 +72,16 @@ struct EncoderConfig {
 /// CondMDI's diffusion head (Cohan et al. 2024): a 1-D U-Net denoiser predicting x0 under a
 /// cosine schedule, classifier-free guidance on the keyposes, DDPM or DDIM sampling.
 struct DiffusionConfig {
-  int64_t width = 512;                            ///< base channels of the U-Net
+  int64_t width = 512;                              ///< base channels of the U-Net
   std::vector<int64_t> multipliers = {2, 2, 2, 2};  ///< channels per level = width * multiplier
-  int64_t groups = 32;                            ///< group norm groups (divide every level's channels)
-  double dropout = 0.1;                           ///< inside the residual blocks
-  int64_t diffusion_steps = 1000;                 ///< T of the cosine schedule
-  std::string sampler = "ddpm";                   ///< ddpm | ddim (deterministic, eta = 0)
-  int64_t sample_steps = 1000;                    ///< evenly respaced steps used to sample (<= T)
-  double guidance = 2.5;                          ///< classifier-free guidance scale (1 = none)
-  double uncond_prob = 0.1;                       ///< training: the keyposes are dropped this often
-  int64_t seed = 0;                               ///< the sampler's noise (sampling is deterministic)
+  int64_t groups = 32;             ///< group norm groups (divide every level's channels)
+  double dropout = 0.1;            ///< inside the residual blocks
+  int64_t diffusion_steps = 1000;  ///< T of the cosine schedule
+  std::string sampler = "ddpm";    ///< ddpm | ddim (deterministic, eta = 0)
+  int64_t sample_steps = 1000;     ///< evenly respaced steps used to sample (<= T)
+  double guidance = 2.5;           ///< classifier-free guidance scale (1 = none)
+  double uncond_prob = 0.1;        ///< training: the keyposes are dropped this often
+  int64_t seed = 0;                ///< the sampler's noise (sampling is deterministic)
 };
 
 struct HeadConfig {
