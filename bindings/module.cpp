@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "register.h"
+
 namespace py = pybind11;
 
 PYBIND11_MODULE(_aislib, m) {
@@ -11,4 +13,5 @@ PYBIND11_MODULE(_aislib, m) {
   m.attr("__torch_version__") = std::to_string(TORCH_VERSION_MAJOR) + "." +
                                 std::to_string(TORCH_VERSION_MINOR) + "." +
                                 std::to_string(TORCH_VERSION_PATCH);
+  aislib::bindings::register_infer(m);
 }

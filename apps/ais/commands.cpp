@@ -8,5 +8,7 @@ void register_commands(CLI::App& app) {
   register_model(app);
   register_train(app);
   register_eval(app);
+  register_infer(app);
+  register_plot(app);
 }
 }  // namespace ais

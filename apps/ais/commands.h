@@ -10,4 +10,6 @@ void register_generate(CLI::App& app);
 void register_model(CLI::App& app);
 void register_train(CLI::App& app);
 void register_eval(CLI::App& app);
+void register_infer(CLI::App& app);
+void register_plot(CLI::App& app);
 }  // namespace ais

@@ -19,6 +19,7 @@
 #include "aislib/core/logging.h"
 #include "aislib/eval/lafan1.h"
 #include "aislib/eval/metrics.h"
+#include "aislib/infer/plot.h"
 #include "aislib/models/checkpoint.h"
 #include "aislib/schedules/eval_sets.h"
 #include "aislib/schedules/registry.h"
@@ -300,6 +301,20 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
       changed |= score_lafan1(variant, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), &ev);
     }
     if (changed) core::write_file_atomic(eval_path, ev.dump(2) + "\n");
+    if (cfg.train.seed == spec.runs.front().second.train.seed && !data->val.empty()) {
+      // The curve plot of one fixed validation clip (its first window, DBA keys) per variant.
+      const int clip = data->val.front();
+      const int64_t len = std::min<int64_t>(cfg.data.eval_window, data->clips[clip].num_frames());
+      const auto pose = window_pose(*data, clip, 0, len);
+      const std::string png = (fs::path(options.results_dir) / (spec.name + "_" + variant + "_curves.png")).string();
+      try {
+        fs::create_directories(options.results_dir);
+        infer::plot_sequence_curves(dir + "/best.ckpt", pose, schedules::dba_keyposes(pose),
+                                    variant + ": " + data->clips[clip].name + " (validation, DBA keys)", png);
+      } catch (const std::exception& e) {
+        core::log_warn("no curve plot for {}: {}", variant, e.what());
+      }
+    }
     if (std::find(result.rows.begin(), result.rows.end(), variant) == result.rows.end()) result.rows.push_back(variant);
     for (const auto& set : sets) {
       if (std::find(result.sets.begin(), result.sets.end(), set.name) == result.sets.end()) result.sets.push_back(set.name);

@@ -1,0 +1,198 @@
+"""aislib in-between: a Blender add-on that in-betweens an armature action's keyposes with a
+trained AIS-BiLSTM checkpoint (docs/integrations.md).
+
+The animator blocks keyposes; the panel "aislib in-between" (3D view sidebar, tab "aislib")
+sends the action's keys to aislib and writes the predicted in-betweens back as BREAKDOWN keys,
+in one undoable step. Keys the animator set (any type but BREAKDOWN) are the keyposes and are
+never changed; earlier in-betweens (BREAKDOWN keys) are replaced on every run, so adding a key
+and running again is the retake loop. Keys-only mode writes keys only where the model's beta
+says synthesis dominates, as Bezier breakdown keys.
+
+aislib's Python module must be importable: set the add-on preference / scene property
+"aislib build" to the build/python folder (or put it on PYTHONPATH). Blender 3.4 as packaged by
+Debian runs the system Python 3.11, which has Debian's torch.
+"""
+import json
+import os
+import sys
+
+import bpy
+
+bl_info = {
+    "name": "aislib in-between",
+    "author": "aislib",
+    "version": (0, 1, 0),
+    "blender": (3, 4, 0),
+    "location": "View3D > Sidebar > aislib",
+    "description": "In-between keyposes with a trained AIS-BiLSTM model",
+    "category": "Animation",
+}
+
+_models = {}
+
+
+def _import_infer(build_python=""):
+    for path in (build_python, os.environ.get("AISLIB_PYTHON_PATH", "")):
+        if path and os.path.isdir(path) and path not in sys.path:
+            sys.path.insert(0, path)
+    import aislib  # noqa: F401  (checks the torch version it was built with)
+    return aislib._aislib.infer
+
+
+def _model(checkpoint, build_python=""):
+    infer = _import_infer(build_python)
+    key = os.path.abspath(checkpoint)
+    mtime = os.path.getmtime(key)
+    if key not in _models or _models[key][0] != mtime:
+        _models[key] = (mtime, infer.Inbetweener(key))
+    return _models[key][1]
+
+
+def _is_keypose(point):
+    return point.type != "BREAKDOWN"
+
+
+def action_to_curves(action, fps):
+    """The action's animator keys (not BREAKDOWN keys) in aislib's *.keys.json format."""
+    start, end = (int(round(f)) for f in action.frame_range)
+    curves, frames = [], set()
+    for fc in action.fcurves:
+        keys = []
+        for p in fc.keyframe_points:
+            if not _is_keypose(p):
+                continue
+            frames.add(int(round(p.co[0])))
+            keys.append({
+                "frame": p.co[0], "value": p.co[1], "interpolation": p.interpolation,
+                "handle_left": list(p.handle_left), "handle_right": list(p.handle_right),
+                "handle_left_type": p.handle_left_type, "handle_right_type": p.handle_right_type,
+                "easing": p.easing,
+            })
+        if not keys:
+            continue
+        curves.append({
+            "data_path": fc.data_path, "array_index": fc.array_index,
+            "group": fc.group.name if fc.group else None,
+            "extrapolation": fc.extrapolation, "keyframes": keys,
+        })
+    return {
+        "source_blend": os.path.basename(bpy.data.filepath), "action": action.name, "fps": float(fps),
+        "frame_range": [start, end], "key_frames_union": sorted(float(f) for f in frames),
+        "fcurves": curves,
+    }
+
+
+def inbetween_action(action, checkpoint, fps, keys_only=False, beta_threshold=0.5, locality=False,
+                     build_python=""):
+    """Runs the model on the action and writes the in-betweens back. Returns a summary dict."""
+    model = _model(checkpoint, build_python)
+    doc = action_to_curves(action, fps)
+    previous = list(action.get("aislib_keys", [])) if locality else None
+    out = model.inbetween_curves(json.dumps(doc), keys=None, keys_only=keys_only,
+                                 beta_threshold=beta_threshold, allow_missing=True,
+                                 previous_keys=previous, locality=locality)
+    result = json.loads(out["curves"])
+    keyposes = set(int(k) + doc["frame_range"][0] for k in out["keys"])
+    written = 0
+    for curve in result["fcurves"]:
+        fc = action.fcurves.find(curve["data_path"], index=curve["array_index"])
+        if fc is None:
+            group = curve.get("group") or ""
+            fc = action.fcurves.new(curve["data_path"], index=curve["array_index"], action_group=group)
+        # Earlier in-betweens go; the animator's keys stay.
+        points = fc.keyframe_points
+        for i in range(len(points) - 1, -1, -1):
+            if not _is_keypose(points[i]):
+                points.remove(points[i], fast=True)
+        existing = set(int(round(p.co[0])) for p in points)
+        for key in curve["keyframes"]:
+            frame = int(round(key["frame"]))
+            if frame in existing:
+                continue
+            kind = "KEYFRAME" if frame in keyposes else "BREAKDOWN"
+            p = points.insert(frame, key["value"], options={"FAST"}, keyframe_type=kind)
+            p.interpolation = "BEZIER" if keys_only else "LINEAR"
+            written += 1
+        fc.update()
+    action["aislib_keys"] = sorted(int(k) for k in out["keys"])
+    return {"written": written, "keys": out["keys"], "key_frames": out["key_frames"],
+            "seconds": out["seconds"]}
+
+
+class AISLIB_OT_inbetween(bpy.types.Operator):
+    """In-between the active armature's action with aislib (undoable)"""
+
+    bl_idname = "aislib.inbetween"
+    bl_label = "aislib in-between"
+    bl_options = {"REGISTER", "UNDO"}
+
+    keys_only: bpy.props.BoolProperty(name="Keys only", default=False,
+                                      description="Breakdown keys only where synthesis dominates (beta)")
+    locality: bpy.props.BoolProperty(name="Locality", default=False,
+                                     description="A retake changes only the segments next to new keys")
+    beta_threshold: bpy.props.FloatProperty(name="Beta threshold", default=0.5, min=0.0, max=1.0)
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "ARMATURE" and obj.animation_data is not None \
+            and obj.animation_data.action is not None
+
+    def execute(self, context):
+        scene = context.scene
+        if not scene.aislib_checkpoint:
+            self.report({"ERROR"}, "set the aislib checkpoint first")
+            return {"CANCELLED"}
+        fps = scene.render.fps / scene.render.fps_base
+        try:
+            summary = inbetween_action(context.active_object.animation_data.action,
+                                       bpy.path.abspath(scene.aislib_checkpoint), fps,
+                                       keys_only=self.keys_only, beta_threshold=self.beta_threshold,
+                                       locality=self.locality,
+                                       build_python=bpy.path.abspath(scene.aislib_build_python))
+        except Exception as e:  # aislib's errors name the file, frame or controller
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, "aislib: %d keys written from %d keyposes in %.2f s"
+                    % (summary["written"], len(summary["keys"]), summary["seconds"]))
+        return {"FINISHED"}
+
+
+class AISLIB_PT_panel(bpy.types.Panel):
+    bl_label = "aislib in-between"
+    bl_idname = "AISLIB_PT_panel"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "aislib"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.prop(context.scene, "aislib_checkpoint")
+        layout.prop(context.scene, "aislib_build_python")
+        row = layout.row()
+        op = row.operator(AISLIB_OT_inbetween.bl_idname, text="In-between")
+        op.keys_only = False
+        op = row.operator(AISLIB_OT_inbetween.bl_idname, text="Keys only")
+        op.keys_only = True
+
+
+_classes = (AISLIB_OT_inbetween, AISLIB_PT_panel)
+
+
+def register():
+    bpy.types.Scene.aislib_checkpoint = bpy.props.StringProperty(name="Checkpoint", subtype="FILE_PATH")
+    bpy.types.Scene.aislib_build_python = bpy.props.StringProperty(
+        name="aislib build", subtype="DIR_PATH", description="the build/python folder of aislib")
+    for c in _classes:
+        bpy.utils.register_class(c)
+
+
+def unregister():
+    for c in reversed(_classes):
+        bpy.utils.unregister_class(c)
+    del bpy.types.Scene.aislib_checkpoint
+    del bpy.types.Scene.aislib_build_python
+
+
+if __name__ == "__main__":
+    register()

@@ -1,0 +1,56 @@
+"""Runs inside Blender (blender -b FILE.blend --python addon_test.py -- CHECKPOINT BUILD_PYTHON OUT.json).
+
+Loads the add-on from integrations/blender, runs it on an action of the open file in dense mode,
+undoes it, runs it in keys-only mode, and writes what it saw to OUT.json for the pytest driver
+(tests/python/test_blender.py), which makes the assertions."""
+import json
+import os
+import sys
+
+import bpy
+
+here = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(here, "..", "..", "integrations", "blender"))
+import aislib_inbetween  # noqa: E402
+
+argv = sys.argv[sys.argv.index("--") + 1:]
+checkpoint, build_python, out_path, action_name = argv[:4]
+
+
+def snapshot(action):
+    return {f"{fc.data_path}[{fc.array_index}]": [[p.co[0], p.co[1], p.type] for p in fc.keyframe_points]
+            for fc in action.fcurves}
+
+
+report = {}
+try:
+    aislib_inbetween.register()
+    arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
+    action = bpy.data.actions[action_name]
+    arm.animation_data.action = action
+    bpy.context.view_layer.objects.active = arm
+    scene = bpy.context.scene
+    scene.aislib_checkpoint = checkpoint
+    scene.aislib_build_python = build_python
+    report["frame_range"] = list(action.frame_range)
+    report["before"] = snapshot(action)
+    bpy.ops.ed.undo_push(message="before aislib")
+    report["dense_result"] = list(bpy.ops.aislib.inbetween(keys_only=False))
+    report["dense"] = snapshot(bpy.data.actions[action_name])
+    bpy.ops.ed.undo()
+    action = bpy.data.actions[action_name]
+    report["after_undo"] = snapshot(action)
+    arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
+    bpy.context.view_layer.objects.active = arm
+    report["keys_only_result"] = list(bpy.ops.aislib.inbetween(keys_only=True))
+    report["keys_only"] = snapshot(bpy.data.actions[action_name])
+    # The frames where the model's beta says synthesis dominates, straight from the module.
+    infer = aislib_inbetween._import_infer(build_python)
+    doc = aislib_inbetween.action_to_curves(bpy.data.actions[action_name], scene.render.fps)
+    out = infer.Inbetweener(checkpoint).inbetween_curves(json.dumps(doc), keys_only=True)
+    report["synthesis_frames"] = out["key_frames"]
+except Exception as e:  # reported to pytest, which fails with it
+    import traceback
+    report["error"] = traceback.format_exc()
+with open(out_path, "w") as f:
+    json.dump(report, f)
