@@ -182,7 +182,7 @@ TEST_CASE("a rig that does not match the checkpoint is named", "[infer]") {
 TEST_CASE("curves: discrete attributes are held, keys-only follows beta, files read back",
           "[infer]") {
   data::SyntheticOptions so;
-  so.pose_dim = 40;
+  so.pose_dim = 48;
   so.min_frames = 40;
   so.max_frames = 60;
   data::SyntheticCharacter character(so);

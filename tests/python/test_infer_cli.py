@@ -109,9 +109,14 @@ def test_bvh_round_trip_keeps_keyposes_and_is_continuous(cut):
     assert len(dst) == len(src) == 120
     for k in keys:
         assert dst[k] == pytest.approx(src[k], abs=5e-7), k  # the file's own values, %.6f-printed
-    # No Euler flips: consecutive in-between rows move less than 90 degrees on every rotation channel.
+    # No Euler flips: an in-between moves less than 90 degrees from the frame before on every
+    # rotation channel, although the input itself wraps by 360 degrees inside this clip. (A keypose
+    # row keeps the input's own angles, wraps and Euler solution, so it is not checked here.)
     for t in range(1, 120):
-        assert max(abs(a - b) for a, b in zip(dst[t][3:], dst[t - 1][3:])) < 90, t
+        if t not in keys:
+            assert max(abs(a - b) for a, b in zip(dst[t][3:], dst[t - 1][3:])) < 90, t
+    assert any(abs(a - b) > 300 for t in range(1, 120) for a, b in zip(src[t][3:], src[t - 1][3:])), \
+        "the clip should hold one of the input's own 360-degree wraps"
 
 
 def test_anim_output_follows_the_grammar_and_keeps_keys(cut):
@@ -161,10 +166,12 @@ def test_retake_with_locality_changes_only_the_neighbouring_segments(cut):
     ckpt = lafan1_checkpoint()
     keys = "0,30,60,90,119"
     before, after, wide = (os.path.join(WORK, n) for n in ("r0.bvh", "r1.bvh", "r2.bvh"))
-    ais("infer", "--model", ckpt, "--input", cut, "--keys", keys, "--out", before)
-    ais("infer", "--model", ckpt, "--input", cut, "--keys", keys, "--fix", "45=from_input", "--locality",
-        "--out", after)
-    ais("infer", "--model", ckpt, "--input", cut, "--keys", keys, "--fix", "45=from_input", "--out", wide)
+    # One model window over the whole clip (--window 0), so that the Bi-LSTM sees every key.
+    ais("infer", "--model", ckpt, "--input", cut, "--window", "0", "--keys", keys, "--out", before)
+    ais("infer", "--model", ckpt, "--input", cut, "--window", "0", "--keys", keys, "--fix", "45=from_input",
+        "--locality", "--out", after)
+    ais("infer", "--model", ckpt, "--input", cut, "--window", "0", "--keys", keys, "--fix", "45=from_input",
+        "--out", wide)
     a, b, w, src = bvh_rows(before), bvh_rows(after), bvh_rows(wide), bvh_rows(cut)
     changed = [t for t in range(120) if a[t] != b[t]]
     assert changed and min(changed) > 30 and max(changed) < 60
