@@ -97,8 +97,7 @@ def inbetween_action(action, checkpoint, fps, keys_only=False, beta_threshold=0.
     for curve in result["fcurves"]:
         fc = action.fcurves.find(curve["data_path"], index=curve["array_index"])
         if fc is None:
-            group = curve.get("group") or ""
-            fc = action.fcurves.new(curve["data_path"], index=curve["array_index"], action_group=group)
+            continue  # a controller of the rig this action does not animate: left alone
         # Earlier in-betweens go; the animator's keys stay.
         points = fc.keyframe_points
         for i in range(len(points) - 1, -1, -1):
@@ -111,6 +110,7 @@ def inbetween_action(action, checkpoint, fps, keys_only=False, beta_threshold=0.
                 continue
             kind = "KEYFRAME" if frame in keyposes else "BREAKDOWN"
             p = points.insert(frame, key["value"], options={"FAST"}, keyframe_type=kind)
+            p.type = kind  # insert() may tag a key equal to its neighbours as a hold
             p.interpolation = "BEZIER" if keys_only else "LINEAR"
             written += 1
         fc.update()

@@ -1,7 +1,7 @@
 """Runs inside Blender (blender -b FILE.blend --python addon_test.py -- CHECKPOINT BUILD_PYTHON OUT.json).
 
 Loads the add-on from integrations/blender, runs it on an action of the open file in dense mode,
-undoes it, runs it in keys-only mode, and writes what it saw to OUT.json for the pytest driver
+reloads the file, runs it in keys-only mode, and writes what it saw to OUT.json for the pytest driver
 (tests/python/test_blender.py), which makes the assertions."""
 import json
 import os
@@ -34,14 +34,20 @@ try:
     scene.aislib_build_python = build_python
     report["frame_range"] = list(action.frame_range)
     report["before"] = snapshot(action)
-    bpy.ops.ed.undo_push(message="before aislib")
+    report["bl_options"] = sorted(aislib_inbetween.AISLIB_OT_inbetween.bl_options)
     report["dense_result"] = list(bpy.ops.aislib.inbetween(keys_only=False))
     report["dense"] = snapshot(bpy.data.actions[action_name])
-    bpy.ops.ed.undo()
+    # Undo needs a window, which `blender -b` has not (ed.undo's poll fails): the operator's UNDO
+    # flag is checked instead, and the file is reloaded for the keys-only run.
+    bpy.ops.wm.revert_mainfile()
     action = bpy.data.actions[action_name]
-    report["after_undo"] = snapshot(action)
+    report["reverted"] = snapshot(action)
     arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
+    arm.animation_data.action = action
     bpy.context.view_layer.objects.active = arm
+    scene = bpy.context.scene
+    scene.aislib_checkpoint = checkpoint
+    scene.aislib_build_python = build_python
     report["keys_only_result"] = list(bpy.ops.aislib.inbetween(keys_only=True))
     report["keys_only"] = snapshot(bpy.data.actions[action_name])
     # The frames where the model's beta says synthesis dominates, straight from the module.

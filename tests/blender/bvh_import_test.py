@@ -11,6 +11,12 @@ argv = sys.argv[sys.argv.index("--") + 1:]
 bvh_path, out_path = argv[:2]
 report = {}
 try:
+    # Debian's Blender 3.4 importer opens files with mode 'rU', which Python 3.11 (the Python it
+    # runs) no longer accepts; the same open() without the obsolete 'U' (universal newlines are
+    # the default) lets the unmodified importer run.
+    import builtins
+    from io_anim_bvh import import_bvh
+    import_bvh.open = lambda path, mode="r", *a, **k: builtins.open(path, mode.replace("U", ""), *a, **k)
     # Y forward / Z up is Blender's own frame: the importer's axis conversion is then the identity.
     bpy.ops.import_anim.bvh(filepath=bvh_path, axis_forward="Y", axis_up="Z", global_scale=1.0,
                             frame_start=0, use_fps_scale=False, rotate_mode="NATIVE")

@@ -45,8 +45,10 @@ def test_addon_writes_inbetweens_and_keeps_keyposes():
             assert written[int(round(frame))][1] == value and written[int(round(frame))][2] == kind, path
         for f, k in written.items():
             assert (k[2] == "BREAKDOWN") == (f not in keyposes), (path, f)
-    # Undo brings the action back exactly.
-    assert r["after_undo"] == before
+    # One undoable step (Blender pushes an undo step for operators with UNDO; `blender -b` has no
+    # window to run ed.undo in).
+    assert r["bl_options"] == ["REGISTER", "UNDO"]
+    assert r["reverted"] == before
     # Keys-only: breakdown keys at the frames where synthesis dominates, nothing else added.
     sparse = r["keys_only"]
     expected = {first + f for f in r["synthesis_frames"]}
