@@ -4,11 +4,13 @@
 #include <set>
 
 #include "aislib/core/error.h"
+#include "aislib/core/files.h"
 #include "aislib/data/synthetic.h"
 #include "aislib/geometry/rotations.h"
 #include "aislib/infer/export.h"
 #include "aislib/infer/inbetween.h"
 #include "aislib/infer/input.h"
+#include "aislib/infer/plot.h"
 #include "aislib/io/maya_anim.h"
 #include "aislib/models/builder.h"
 #include "support.h"
@@ -242,4 +244,19 @@ TEST_CASE("Maya .anim: time units and the written grammar", "[infer]") {
         "    0 1.5 linear linear 1 1 0;\n    2 -0.25 spline spline 1 1 1;\n  }\n}\n");
   f.curves[0].keys[1].time = 0;
   CHECK_THROWS_WITH(io::format_maya_anim(f), ".anim: curve Hips.rotate.rotateX: keys out of order");
+}
+
+TEST_CASE("the curve plot of ais run is written through plot.py", "[infer]") {
+  auto bvh = lafan1_cut(40);
+  auto clip = rig::clip_from_bvh(bvh, "cut.bvh");
+  const auto ckpt = tiny_checkpoint(clip, "plot");
+  const auto png = (fs::temp_directory_path() / "aislib_test_infer_curves.png").string();
+  auto pose = clip.pose.clone();
+  infer::plot_sequence_curves(ckpt, pose, {0, 15, 39}, "test", png, 2);
+  REQUIRE(fs::is_regular_file(png));
+  CHECK(fs::file_size(png) > 10000);  // a 900x~600 figure with curves, not an empty canvas
+  const auto data = nlohmann::json::parse(core::read_text_file(png + ".json"));
+  CHECK(data["dims"].size() == 2);
+  CHECK(data["keys"] == nlohmann::json({0, 15, 39}));
+  CHECK(data["dims"][0]["beta"].size() == 40);
 }
