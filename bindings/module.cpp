@@ -25,4 +25,5 @@ PYBIND11_MODULE(_aislib, m) {
   b::register_models(m);
   b::register_eval(m);
   b::register_train(m);
+  b::register_infer(m);
 }

@@ -16,5 +16,6 @@ void register_schedules(pybind11::module_& m);  // aislib.schedules
 void register_models(pybind11::module_& m);     // aislib.models
 void register_eval(pybind11::module_& m);       // aislib.eval
 void register_train(pybind11::module_& m);      // aislib.train
+void register_infer(pybind11::module_& m);      // aislib.infer (the add-ons' in-betweening API)
 
 }  // namespace aislib::bindings
