@@ -379,6 +379,48 @@ TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same we
       models::reverse_within_lengths(models::reverse_within_lengths(x, lengths), lengths).equal(x));
 }
 
+TEST_CASE("the Bi-LSTM's hand-written backward equals autograd through torch's LSTM", "[models]") {
+  // Reference: each layer as two torch::nn::LSTM calls (the second on the sequences reversed
+  // within their lengths), differentiated by autograd.
+  torch::manual_seed(15);
+  const int64_t in = 6, hidden = 5, layers = 2;
+  models::BiLstmEncoder ours(models::BiLstmEncoderOptions(in).hidden(hidden).layers(layers));
+  auto lengths = torch::tensor({8, 3, 6}, torch::kLong);
+  auto x0 = torch::randn({3, 8, in});
+  x0[1].narrow(0, 3, 5).fill_(1e3);  // padding garbage must not reach any gradient
+  auto valid = (torch::arange(8).unsqueeze(0) < lengths.unsqueeze(1)).unsqueeze(2);
+  auto weight = torch::randn({3, 8, 2 * hidden});
+  auto run = [&](bool reference) {
+    ours->zero_grad();
+    auto x = x0.clone().requires_grad_(true);
+    torch::Tensor h;
+    if (reference) {
+      h = x;
+      for (int64_t l = 0; l < layers; ++l) {
+        auto fw = std::get<0>(ours->forward_lstm[l]->as<torch::nn::LSTM>()->forward(h));
+        auto bw = std::get<0>(ours->backward_lstm[l]->as<torch::nn::LSTM>()->forward(
+            models::reverse_within_lengths(h, lengths)));
+        h = torch::cat({fw, models::reverse_within_lengths(bw, lengths)}, 2);
+      }
+      h = torch::where(valid, h, torch::zeros_like(h));
+    } else {
+      h = ours->forward(x, lengths);
+    }
+    (h * weight).sum().backward();
+    std::vector<torch::Tensor> grads = {h.detach(), x.grad().clone()};
+    for (const auto& p : ours->parameters()) grads.push_back(p.grad().clone());
+    return grads;
+  };
+  const auto want = run(true);
+  const auto got = run(false);
+  REQUIRE(got.size() == want.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    INFO("tensor " << i << " (0: output, 1: input grad, then parameter grads)");
+    CHECK((got[i] - want[i]).abs().max().item<float>() <= 1e-5);
+  }
+  CHECK(got[1][1].narrow(0, 3, 5).abs().max().item<float>() == 0.0f);
+}
+
 TEST_CASE("encoders pass their shape checks and the transformer refuses over-long sequences",
           "[models]") {
   const auto schema = tiny_schema();

@@ -70,6 +70,25 @@ torch::Tensor MlpImpl::forward(const torch::Tensor& x) {
   return y;
 }
 
+torch::Tensor MlpImpl::forward_tail(const torch::Tensor& first) {
+  torch::Tensor y = first;
+  const size_t n = layers_->size();
+  if (n == 1) return y;
+  if (options.dropout() > 0) y = torch::dropout(y, options.dropout(), is_training());
+  for (size_t i = 1; i < n; ++i) {
+    y = layers_[i]->as<torch::nn::Linear>()->forward(y);
+    if (i + 1 < n) {
+      y = activation_(y);
+      if (options.dropout() > 0) y = torch::dropout(y, options.dropout(), is_training());
+    }
+  }
+  return y;
+}
+
+torch::nn::Linear MlpImpl::layer(size_t i) const {
+  return torch::nn::Linear(layers_->ptr<torch::nn::LinearImpl>(i));
+}
+
 torch::nn::Module& MlpImpl::last_layer() { return *layers_[layers_->size() - 1]; }
 
 void MlpImpl::pretty_print(std::ostream& stream) const {

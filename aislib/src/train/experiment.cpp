@@ -172,7 +172,24 @@ eval::Predictor checkpoint_predictor(const std::string& path) {
   };
 }
 
-ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOptions& options) {
+std::string experiment_run_dir(const ExperimentSpec& spec, const ExperimentOptions& options, size_t i) {
+  const auto& [variant, cfg] = spec.runs.at(i);
+  return run_dir_of(options, spec, variant, cfg.train.seed);
+}
+
+ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentOptions& options) {
+  // --task I: one run only (a Slurm array task), no baselines and no table.
+  if (options.task >= static_cast<int>(spec_in.runs.size())) {
+    throw core::Error(core::ErrorClass::kUsage, fmt::format("task {} is out of range: the experiment has {} runs (0-{})",
+                                                            options.task, spec_in.runs.size(), spec_in.runs.size() - 1));
+  }
+  ExperimentSpec task_spec;
+  if (options.task >= 0) {
+    task_spec = spec_in;
+    task_spec.runs = {spec_in.runs[options.task]};
+    task_spec.baselines.clear();
+  }
+  const ExperimentSpec& spec = options.task >= 0 ? task_spec : spec_in;
   ExperimentResult result;
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int jobs = std::max(1, options.jobs);
@@ -183,6 +200,10 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
     const std::string dir = run_dir_of(options, spec, variant, cfg.train.seed);
     if (fs::exists(dir + "/done")) {
       core::log_info("{}: done, skipped", cfg.name);
+      continue;
+    }
+    if (options.collect) {
+      core::log_warn("{}: not finished ({}), left out of the table", cfg.name, dir);
       continue;
     }
     todo.emplace_back(dir, cfg.name);
@@ -261,6 +282,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
 
   for (const auto& [variant, cfg] : spec.runs) {
     const std::string dir = run_dir_of(options, spec, variant, cfg.train.seed);
+    if (options.collect && !fs::exists(dir + "/done")) continue;
     auto data = data_for(cfg);
     if (!fs::exists(dir + "/done")) {
       TrainerOptions to;
@@ -324,6 +346,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
   }
   result.markdown = format_markdown(result, spec.name + " (" + spec.scale + ")");
   result.csv = format_csv(result);
+  if (options.task >= 0) return result;  // array tasks leave the table to --collect
   fs::create_directories(options.results_dir);
   const std::string base = (fs::path(options.results_dir) / spec.name).string();
   core::write_file_atomic(base + ".md", result.markdown);

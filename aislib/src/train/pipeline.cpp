@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <stdexcept>
+#include <string>
 
 #include <torch/torch.h>
 
@@ -97,8 +99,16 @@ Batch collate(const std::vector<torch::Tensor>& poses, const std::vector<std::ve
 }
 
 Batch make_training_batch(const PreparedData& data, const schedules::Schedule& schedule,
-                          int64_t step, uint64_t seed, int64_t batch_size, int64_t window) {
-  schedules::Rng rng(schedules::derive_seed(seed, static_cast<uint64_t>(step)));
+                          int64_t step, uint64_t seed, int64_t batch_size, int64_t window,
+                          int64_t shard_begin, int64_t shard_end) {
+  if (shard_end < 0) shard_end = batch_size;
+  if (shard_begin < 0 || shard_begin >= shard_end || shard_end > batch_size) {
+    throw std::invalid_argument("make_training_batch: shard [" + std::to_string(shard_begin) + ", " +
+                                std::to_string(shard_end) + ") is not a non-empty part of [0, " +
+                                std::to_string(batch_size) + ")");
+  }
+  const uint64_t batch_seed = schedules::derive_seed(seed, static_cast<uint64_t>(step));
+  schedules::Rng rng(batch_seed);
   // Windows are drawn uniformly over every possible (clip, start) of the training clips.
   std::vector<int64_t> counts;
   int64_t total = 0;
@@ -107,18 +117,22 @@ Batch make_training_batch(const PreparedData& data, const schedules::Schedule& s
     total += std::max<int64_t>(1, n - window + 1);
     counts.push_back(total);
   }
+  // Every window's position is drawn (cheap) so that a shard's rows are the whole batch's rows.
+  std::vector<int64_t> draws(batch_size);
+  for (auto& r : draws) r = schedules::uniform_int(rng, 0, total - 1);
   std::vector<torch::Tensor> poses;
   std::vector<std::vector<int64_t>> keys;
   Batch out;
-  for (int64_t b = 0; b < batch_size; ++b) {
-    const int64_t r = schedules::uniform_int(rng, 0, total - 1);
+  for (int64_t b = shard_begin; b < shard_end; ++b) {
+    const int64_t r = draws[b];
     const size_t j = std::upper_bound(counts.begin(), counts.end(), r) - counts.begin();
     const int clip = data.train[j];
     const auto& c = data.clips[clip];
     const int64_t length = std::min(window, c.num_frames());
     const int64_t start = r - (j == 0 ? 0 : counts[j - 1]);
     auto pose = window_pose(data, clip, start, length);
-    keys.push_back(window_keys(schedule, c, start, pose, rng));
+    schedules::Rng key_rng(schedules::derive_seed(batch_seed, static_cast<uint64_t>(b) + 1));
+    keys.push_back(window_keys(schedule, c, start, pose, key_rng));
     poses.push_back(pose);
     out.clips.push_back(clip);
     out.starts.push_back(start);
@@ -154,7 +168,8 @@ void BatchPipeline::work(int64_t worker) {
       if (stop_) return;
     }
     try {
-      Batch b = make_training_batch(data_, *schedule_, step, options_.seed, options_.batch_size, options_.window);
+      Batch b = make_training_batch(data_, *schedule_, step, options_.seed, options_.batch_size, options_.window,
+                                    options_.shard_begin, options_.shard_end);
       std::lock_guard<std::mutex> lock(mutex_);
       done_.emplace(step, std::move(b));
     } catch (...) {

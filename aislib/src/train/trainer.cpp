@@ -23,6 +23,7 @@
 #include "aislib/models/builder.h"
 #include "aislib/models/checkpoint.h"
 #include "aislib/schedules/registry.h"
+#include "aislib/train/distributed.h"
 #include "aislib/train/loss.h"
 
 namespace fs = std::filesystem;
@@ -276,6 +277,10 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   loss_options.frames(tc.loss_frames == "non_keyposes" ? train::LossFrames::kNonKeyposes : train::LossFrames::kAll);
   train::PoseLoss loss(loss_options);
   auto optimizer = make_optimizer(tc.optim, *model, *loss);
+  // Data-parallel (distributed.h): every rank starts from rank 0's weights; only rank 0 writes.
+  ProcessGroup* group = current_process_group();
+  const bool writer = group == nullptr || group->is_writer();
+  if (group != nullptr) group->broadcast(model->parameters());
 
   TrainingState st;
   const std::string last_link = dir + "/last";
@@ -284,16 +289,16 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
     const std::string last = (fs::path(dir) / fs::read_symlink(last_link)).string();
     models::load_weights(last + "/model.ckpt", *model);
     st = load_state(last + "/state.pt", *optimizer, *loss);
-    truncate_jsonl(metrics_path, st.step);
+    if (writer) truncate_jsonl(metrics_path, st.step);
     core::log_info("resuming {} from step {}", dir, st.step);
   } else {
     if (fs::exists(last_link)) {
       throw core::Error(core::ErrorClass::kUsage, "run directory '" + dir +
                                                       "' already holds a run; pass --resume to continue it");
     }
-    fs::remove(metrics_path);
+    if (writer) fs::remove(metrics_path);
   }
-  write_run_metadata(dir, config);
+  if (writer) write_run_metadata(dir, config);
 
   TrainResult result;
   result.step = st.step;
@@ -308,6 +313,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   auto schedule = schedules::make_schedule(config.schedule);
 
   auto save = [&](const std::string& why) {
+    if (!writer) return;
     const std::string rel = step_dir_name(st.step);
     const std::string path = dir + "/" + rel;
     fs::create_directories(path);
@@ -332,8 +338,11 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   po.prefetch = tc.prefetch;
   po.first_step = st.step;
   po.last_step = tc.steps;
+  if (group != nullptr) {
+    std::tie(po.shard_begin, po.shard_end) = shard_range(tc.batch_size, group->rank(), group->world_size());
+  }
   BatchPipeline pipeline(data, schedule, po);
-  core::Progress progress("train " + config.name, tc.steps, "windows", options.quiet);
+  core::Progress progress("train " + config.name, tc.steps, "windows", options.quiet || !writer);
   model->train();
   const auto t0 = std::chrono::steady_clock::now();
   const double wait0 = pipeline.wait_seconds();
@@ -341,7 +350,9 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   double loss_sum = 0;
   int64_t loss_count = 0;
   while (st.step < tc.steps) {
-    if (g_signal.load() != 0 || (options.stop_after > 0 && steps_here >= options.stop_after)) {
+    bool stop = g_signal.load() != 0 || (options.stop_after > 0 && steps_here >= options.stop_after);
+    if (group != nullptr) stop = group->any(stop);  // all ranks stop at the same step
+    if (stop) {
       save(g_signal.load() != 0 ? "signal" : "stop_after");
       result.interrupted = true;
       core::log_warn("training interrupted at step {}; checkpoint saved in {}", st.step, result.last_checkpoint);
@@ -354,7 +365,10 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
     torch::manual_seed(schedules::derive_seed(tc.seed, static_cast<uint64_t>(st.step) + (1ull << 40)));
     auto out = model->forward(batch.masked);
     auto l = loss->forward(out.p_pred, batch.target, batch.masked.valid, batch.masked.keymask);
-    const double lv = l.item<double>();
+    double lv = 0;
+    // Scaled to this rank's share of the global batch's frames (the identity in one process).
+    l = distributed_loss(l, train::loss_frame_mask(batch.masked.valid, batch.masked.keymask, loss->options.frames()),
+                         &lv);
     if (!std::isfinite(lv)) {
       throw core::Error(core::ErrorClass::kData,
                         fmt::format("non-finite loss ({}) at step {} on clips [{}]; last good checkpoint: {}", lv,
@@ -363,6 +377,11 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
     }
     optimizer->zero_grad();
     l.backward();
+    if (group != nullptr) {
+      auto params = model->parameters();
+      for (const auto& p : loss->parameters()) params.push_back(p);
+      group->all_reduce_gradients(params);
+    }
     if (tc.optim.grad_clip > 0) torch::nn::utils::clip_grad_norm_(model->parameters(), tc.optim.grad_clip);
     optimizer->step();
     ++st.step;
@@ -375,8 +394,8 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
       nlohmann::json rec = {{"step", st.step}, {"loss", loss_sum / loss_count}, {"lr", lr},
                             {"windows_per_s", wps},
                             {"data_wait_fraction", elapsed > 0 ? (pipeline.wait_seconds() - wait0) / elapsed : 0}};
-      append_jsonl(metrics_path, rec);
-      if (options.on_log) options.on_log(rec);
+      if (writer) append_jsonl(metrics_path, rec);
+      if (options.on_log && writer) options.on_log(rec);
       loss_sum = 0;
       loss_count = 0;
     }
@@ -391,10 +410,10 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
         ++st.bad_validations;
       }
       nlohmann::json rec = {{"step", st.step}, {"val_stl1", v}, {"best_val_stl1", st.best_val}};
-      append_jsonl(metrics_path, rec);
-      if (options.on_log) options.on_log(rec);
+      if (writer) append_jsonl(metrics_path, rec);
+      if (options.on_log && writer) options.on_log(rec);
       save("validation");
-      if (improved) {
+      if (improved && writer) {
         models::save_checkpoint(dir + "/best.ckpt", *model, config.model, data.schema, &data.normalizer,
                                 {{"step", st.step}, {"val_stl1", v}, {"run", config.name}});
       }
@@ -413,7 +432,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   if (!result.interrupted) {
     result.finished = true;
     progress.finish(fmt::format("best val STL1 {:.4f}", st.best_val));
-    core::write_file_atomic(dir + "/done", std::to_string(st.step) + "\n");
+    if (writer) core::write_file_atomic(dir + "/done", std::to_string(st.step) + "\n");
   }
   return result;
 }

@@ -4,6 +4,7 @@
 #include <torch/arg.h>
 #include <torch/nn/module.h>
 #include <torch/nn/modules/container/modulelist.h>
+#include <torch/nn/modules/linear.h>
 #include <torch/nn/pimpl.h>
 
 #include <string>
@@ -39,6 +40,14 @@ class MlpImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& x);
   /// The last linear layer (tests zero it to get a zero offset).
   torch::nn::Module& last_layer();
+  /// Linear layer i (0 = the input layer) and the number of linear layers.
+  torch::nn::Linear layer(size_t i) const;
+  size_t num_layers() const { return layers_->size(); }
+  /// The hidden activation (fused heads apply it to several MLPs' first layers at once).
+  torch::Tensor activate(const torch::Tensor& x) const { return activation_(x); }
+  /// The rest of forward() after layer 0: y is layer 0's output, already activated when there
+  /// are more layers (forward(x) == forward_tail(activate(layer(0)(x))) for depth >= 2).
+  torch::Tensor forward_tail(const torch::Tensor& y);
   void pretty_print(std::ostream& stream) const override;
 
   MlpOptions options;

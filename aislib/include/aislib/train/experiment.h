@@ -76,7 +76,16 @@ struct ExperimentOptions {
   std::string ais_binary;
   bool quiet = false;
   std::function<void(const std::string& run, const nlohmann::json&)> on_log;
+  /// Gather only (`ais run --collect`): nothing is trained; finished runs are evaluated if they
+  /// have no eval.json yet, unfinished ones are left out of the table with a warning.
+  bool collect = false;
+  /// Only run `task` (an index into spec.runs, e.g. $SLURM_ARRAY_TASK_ID): train and evaluate it,
+  /// write no table (`ais run --task I`). -1: every run.
+  int task = -1;
 };
+
+/// The run directory of run i of an experiment (runs_dir/NAME/SCALE/VARIANT/seedS).
+std::string experiment_run_dir(const ExperimentSpec& spec, const ExperimentOptions& options, size_t i);
 
 struct ExperimentResult {
   /// row -> set -> scores over seeds

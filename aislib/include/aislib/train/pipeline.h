@@ -62,9 +62,12 @@ Batch collate(const std::vector<torch::Tensor>& poses, const std::vector<std::ve
 
 /// Batch `step`: windows drawn uniformly over all training windows of `window` frames (a clip
 /// shorter than the window gives one padded sequence), keyposes from `schedule`; the RNG is seeded
-/// from (seed, step) only.
+/// from (seed, step) only. Window b's keyposes draw from their own RNG (seeded from (seed, step,
+/// b)), so windows [shard_begin, shard_end) of the batch (shard_end < 0: batch_size) are the
+/// same rows whether the batch is made whole or in shards (distributed training).
 Batch make_training_batch(const PreparedData& data, const schedules::Schedule& schedule,
-                          int64_t step, uint64_t seed, int64_t batch_size, int64_t window);
+                          int64_t step, uint64_t seed, int64_t batch_size, int64_t window,
+                          int64_t shard_begin = 0, int64_t shard_end = -1);
 
 struct PipelineOptions {
   int64_t batch_size = 16;
@@ -74,6 +77,9 @@ struct PipelineOptions {
   int64_t prefetch = 4;
   int64_t first_step = 0;
   int64_t last_step = 0;  ///< exclusive
+  /// Windows [shard_begin, shard_end) of each global batch of batch_size (shard_end < 0: all).
+  int64_t shard_begin = 0;
+  int64_t shard_end = -1;
 };
 
 /// Background workers that prepare batches first_step, first_step+1, ... ahead of the trainer.

@@ -1,0 +1,167 @@
+// End-to-end training throughput of the AIS-BiLSTM at the paper's shapes (batch 16, 224 frames,
+// D = 596, Bi-LSTM 2 x (256 + 256), AIS head), the data pipeline included, as the trainer runs
+// it: background batches (windows, DBA keyposes with augmentation, masking), forward, the
+// uncertainty loss, backward, gradient clipping and Adam. Also the step's achieved GFLOP/s against
+// the fp32 GEMM peak measured in the same run, and the peak RSS.
+//
+//   bench_train [--batch 16] [--frames 224] [--steps 8] [--warmup 2] [--threads 0] [--hours 0.1]
+//   bench_train --export DIR    # the prepared clips and their DBA keys for bench/reference
+//
+// Output: BENCH lines (see bench_common.h).
+#include <malloc.h>
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "aislib/core/files.h"
+#include "aislib/models/builder.h"
+#include "aislib/schedules/dba.h"
+#include "aislib/schedules/registry.h"
+#include "aislib/train/config.h"
+#include "aislib/train/loss.h"
+#include "aislib/train/pipeline.h"
+#include "aislib/train/trainer.h"
+#include "bench_common.h"
+
+namespace fs = std::filesystem;
+using namespace aislib;
+
+namespace {
+
+// A minimal .npy writer (format 1.0, little-endian, C order).
+void write_npy(const std::string& path, const torch::Tensor& t) {
+  auto c = t.contiguous();
+  const char* descr = c.scalar_type() == torch::kFloat ? "<f4" : "<i8";
+  std::string shape = "(";
+  for (int64_t s : c.sizes()) shape += std::to_string(s) + ",";
+  shape += ")";
+  std::string header =
+      "{'descr': '" + std::string(descr) + "', 'fortran_order': False, 'shape': " + shape + ", }";
+  while ((10 + header.size() + 1) % 64 != 0) header += ' ';
+  header += '\n';
+  std::ofstream out(path, std::ios::binary);
+  out.write("\x93NUMPY\x01\x00", 8);
+  const uint16_t len = static_cast<uint16_t>(header.size());
+  out.write(reinterpret_cast<const char*>(&len), 2);
+  out << header;
+  out.write(static_cast<const char*>(c.data_ptr()), static_cast<std::streamsize>(c.nbytes()));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"End-to-end AIS-BiLSTM training throughput (windows/s) at the paper's shapes"};
+  int64_t batch = 16, frames = 224, steps = 8, warmup = 2, threads = 0, workers = 2, pose_dim = 596;
+  double hours = 0.1;
+  std::string export_dir;
+  bool no_peak = false;
+  app.add_option("--batch", batch, "windows per step");
+  app.add_option("--frames", frames, "frames per window");
+  app.add_option("--steps", steps, "timed steps")->check(CLI::PositiveNumber);
+  app.add_option("--warmup", warmup, "untimed steps first");
+  app.add_option("--threads", threads, "torch intra-op threads (0: torch's default, all cores)");
+  app.add_option("--workers", workers, "background data threads (the trainer's train.workers)");
+  app.add_option("--hours", hours, "generated training data (production-style, 24 fps)");
+  app.add_option("--pose-dim", pose_dim, "approximate D of the generated rig");
+  app.add_option("--export", export_dir, "write the prepared clips and DBA keys (.npy) and exit");
+  app.add_flag("--no-peak", no_peak, "skip the GEMM peak measurement");
+  CLI11_PARSE(app, argc, argv);
+  core::tune_allocator();  // as the ais CLI does
+  if (threads > 0) torch::set_num_threads(static_cast<int>(threads));
+
+  train::RunConfig config;
+  config.data.source = "generated";
+  config.data.hours = hours;
+  config.data.pose_dim = pose_dim;
+  config.data.window = frames;
+  config.train.batch_size = batch;
+  config.train.workers = workers;
+  config.schedule.name = "dba";
+  config.schedule.augmentation = 2;
+  const double t_data = bench::now_s();
+  auto data = train::load_training_data(config);
+  const int64_t d = data.schema.pose_dim();
+  std::fprintf(stderr, "data: %zu clips, D = %lld, prepared in %.1f s\n", data.clips.size(),
+               static_cast<long long>(d), bench::now_s() - t_data);
+
+  if (!export_dir.empty()) {
+    // Normalised clips (absolute, not root-relative) and their DBA keyposes, concatenated.
+    fs::create_directories(export_dir);
+    std::vector<torch::Tensor> poses;
+    std::vector<int64_t> offsets = {0}, keys, key_offsets = {0};
+    for (int c : data.train) {
+      const auto& clip = data.clips[c];
+      auto p = data.normalizer.normalise(clip.pose).to(torch::kFloat).contiguous();
+      for (int64_t k : schedules::dba_keyposes(p, config.schedule.dba)) keys.push_back(k);
+      poses.push_back(p);
+      offsets.push_back(offsets.back() + p.size(0));
+      key_offsets.push_back(static_cast<int64_t>(keys.size()));
+    }
+    write_npy(export_dir + "/poses.npy", torch::cat(poses));
+    write_npy(export_dir + "/offsets.npy", torch::tensor(offsets, torch::kLong));
+    write_npy(export_dir + "/keys.npy", torch::tensor(keys, torch::kLong));
+    write_npy(export_dir + "/key_offsets.npy", torch::tensor(key_offsets, torch::kLong));
+    std::fprintf(stderr, "exported %zu clips, %zu keys to %s\n", poses.size(), keys.size(),
+                 export_dir.c_str());
+    return 0;
+  }
+
+  torch::manual_seed(0);
+  auto model = models::build_model(config.model, data.schema);
+  train::PoseLoss loss(train::PoseLossOptions(d));
+  std::vector<torch::optim::OptimizerParamGroup> groups;
+  groups.emplace_back(model->parameters(), std::make_unique<torch::optim::AdamOptions>(1e-3));
+  groups.emplace_back(loss->sigma_parameters(), std::make_unique<torch::optim::AdamOptions>(1e-3));
+  torch::optim::Adam optimizer(std::move(groups), torch::optim::AdamOptions(1e-3));
+
+  train::PipelineOptions po;
+  po.batch_size = batch;
+  po.window = frames;
+  po.seed = 0;
+  po.workers = workers;
+  po.prefetch = config.train.prefetch;
+  po.first_step = 0;
+  po.last_step = warmup + steps;
+  train::BatchPipeline pipeline(data, schedules::make_schedule(config.schedule), po);
+  model->train();
+  std::vector<double> step_s;
+  double wait_before = 0, t_start = 0;
+  for (int64_t s = 0; s < warmup + steps; ++s) {
+    if (s == warmup) {
+      t_start = bench::now_s();
+      wait_before = pipeline.wait_seconds();
+    }
+    const double t0 = bench::now_s();
+    auto b = pipeline.next();
+    auto out = model->forward(b.masked);
+    auto l = loss->forward(out.p_pred, b.target, b.masked.valid, b.masked.keymask);
+    optimizer.zero_grad();
+    l.backward();
+    torch::nn::utils::clip_grad_norm_(model->parameters(), config.train.optim.grad_clip);
+    optimizer.step();
+    if (s >= warmup) step_s.push_back(bench::now_s() - t0);
+  }
+  const double elapsed = bench::now_s() - t_start;
+  const double wait = pipeline.wait_seconds() - wait_before;
+  const auto flops = bench::ais_bilstm_flops(
+      static_cast<double>(batch), static_cast<double>(frames), static_cast<double>(d), 256, 2, 256);
+  const double med = bench::median(step_s);
+  const std::string ctx =
+      fmt::format("threads={} batch={} frames={} D={} load={:.2f}", torch::get_num_threads(), batch,
+                  frames, d, bench::load_average());
+  bench::report("train_windows_per_s", static_cast<double>(batch * steps) / elapsed, "windows/s",
+                ctx + fmt::format(" steps={} data_wait_fraction={:.3f}", steps, wait / elapsed));
+  bench::report("train_step_median_ms", 1e3 * med, "ms", ctx);
+  bench::report("train_step_gflop", flops.train_step() / 1e9, "GFLOP", ctx);
+  const double achieved = flops.train_step() / med / 1e9;
+  bench::report("train_step_gflops", achieved, "GFLOP/s", ctx);
+  if (!no_peak) {
+    const double peak = bench::gemm_peak_gflops();
+    bench::report("gemm_peak_gflops", peak, "GFLOP/s", ctx + " n=2048");
+    bench::report("train_step_fraction_of_peak", achieved / peak, "ratio", ctx);
+  }
+  bench::report("train_peak_rss", bench::peak_rss_mib(), "MiB", ctx);
+  return 0;
+}
