@@ -1,6 +1,10 @@
 // Forward and forward+backward time of a model at the paper's shapes (default: AIS-BiLSTM, batch
 // 16, 224 frames, D = 596, 2 layers of 256 units per direction).
 //   bench_model [--batch 16] [--frames 224] [--encoder bilstm] [--head ais] [--threads 0]
+//   bench_model --compare torch-lstm|unfused-head|both [--pairs 5]
+// --compare times the library's forward+backward against the same model computed the way it was
+// before an optimisation (torch::nn::LSTM per direction, or the AIS head's three MLPs one by one),
+// alternating A B A B ..., and prints the median ratio (one BENCH line).
 #include <fmt/format.h>
 #include <malloc.h>
 #include <torch/torch.h>
@@ -13,6 +17,8 @@
 
 #include "aislib/core/files.h"
 #include "aislib/geometry/rotations.h"
+#include "aislib/models/ais_head.h"
+#include "aislib/models/bilstm_encoder.h"
 #include "aislib/models/builder.h"
 #include "aislib/rig/masking.h"
 #include "aislib/train/loss.h"
@@ -39,6 +45,45 @@ Stats time_it(int warmup, int iters, F&& f) {
   return {ms[ms.size() / 2], sum / ms.size(), ms.front()};
 }
 
+// The model's forward as it was computed before the optimisations in docs/performance.md:
+// torch::nn::LSTM per direction and layer (torch_lstm) and/or the AIS head's MLPs one by one
+// (unfused_head); the rest as models::ModelImpl::forward.
+torch::Tensor baseline_forward(aislib::models::ModelImpl& m, const aislib::rig::MaskedBatch& b,
+                               bool torch_lstm, bool unfused_head) {
+  using namespace aislib::models;
+  torch::Tensor h;
+  if (torch_lstm) {
+    auto& enc = dynamic_cast<BiLstmEncoderImpl&>(*m.encoder);
+    h = b.s0;
+    for (size_t l = 0; l < enc.forward_lstm->size(); ++l) {
+      auto fw = std::get<0>(enc.forward_lstm[l]->as<torch::nn::LSTM>()->forward(h));
+      auto bw = std::get<0>(enc.backward_lstm[l]->as<torch::nn::LSTM>()->forward(
+          reverse_within_lengths(h, b.lengths)));
+      h = torch::cat({fw, reverse_within_lengths(bw, b.lengths)}, 2);
+    }
+    h = torch::where(b.valid.unsqueeze(2), h, torch::zeros_like(h));
+  } else {
+    h = m.encoder->forward(b.s0, b.lengths);
+  }
+  ModelOutput out;
+  if (unfused_head) {
+    auto& head = dynamic_cast<AisHeadImpl&>(*m.head);
+    out.alpha = torch::sigmoid(head.mlp_alpha->forward(h));
+    out.p_interp = lerp_keyposes(b.p_prev, b.p_next, out.alpha);
+    out.p_synth = head.mlp_synth->forward(h);
+    out.beta = torch::sigmoid(head.mlp_beta->forward(h));
+    out.p_pred = lerp_keyposes(out.p_interp, out.p_synth, out.beta);
+  } else {
+    out = m.head->forward(h, b);
+  }
+  const auto valid3 = b.valid.unsqueeze(2);
+  auto p = torch::where(b.keymask.unsqueeze(2), b.p_prev, out.p_pred);
+  for (auto* t : {&out.alpha, &out.beta, &out.p_interp, &out.p_synth}) {
+    *t = torch::where(valid3, *t, torch::zeros_like(*t));
+  }
+  return torch::where(valid3, p, torch::zeros_like(p));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -48,6 +93,8 @@ int main(int argc, char** argv) {
   std::string encoder = "bilstm", head = "ais";
   int warmup = 2, iters = 10, threads = 0;
   bool default_malloc = false;
+  std::string compare;
+  int pairs = 5;
   app.add_option("--batch", batch, "sequences per batch");
   app.add_option("--frames", frames, "frames per sequence");
   app.add_option("--rotations", rotations, "6D blocks in the synthetic rig (default D = 596)");
@@ -63,6 +110,9 @@ int main(int argc, char** argv) {
   app.add_flag("--default-malloc", default_malloc,
                "keep glibc's default allocator settings (see docs/models.md: with them the "
                "backward pass spends most of its time in page faults)");
+  app.add_option("--compare", compare, "torch-lstm | unfused-head | both: A/B against the old path")
+      ->check(CLI::IsMember({"torch-lstm", "unfused-head", "both"}));
+  app.add_option("--pairs", pairs, "A/B pairs for --compare");
   CLI11_PARSE(app, argc, argv);
   if (!default_malloc) {
     // glibc returns freed heap tops and mid-sized blocks to the OS after every step, so each
@@ -111,6 +161,46 @@ int main(int argc, char** argv) {
     auto out = model->forward(mb);
     loss->forward(out.p_pred, poses, mb.valid, mb.keymask).backward();
   };
+  if (!compare.empty()) {
+    const bool torch_lstm = compare != "unfused-head", unfused = compare != "torch-lstm";
+    const auto old_fwd_bwd = [&] {
+      model->train();
+      model->zero_grad();
+      loss->zero_grad();
+      auto p = baseline_forward(*model, mb, torch_lstm, unfused);
+      loss->forward(p, poses, mb.valid, mb.keymask).backward();
+    };
+    // Same numbers both ways (the tests check the gradients; here the forward, as a guard).
+    {
+      torch::NoGradGuard g;
+      const double diff =
+          (baseline_forward(*model, mb, torch_lstm, unfused) - model->forward(mb).p_pred).abs().max().item<double>();
+      std::cout << fmt::format("max |new - old| forward = {:.3g}\n", diff);
+    }
+    std::vector<double> ratios, t_new, t_old;
+    for (int p = 0; p < pairs; ++p) {
+      const auto a = time_it(1, iters, fwd_bwd);
+      const auto b = time_it(1, iters, old_fwd_bwd);
+      t_new.push_back(a.median_ms);
+      t_old.push_back(b.median_ms);
+      ratios.push_back(b.median_ms / a.median_ms);
+      std::cout << fmt::format("pair {}: new {:.1f} ms, old ({}) {:.1f} ms\n", p, a.median_ms, compare, b.median_ms);
+    }
+    std::sort(ratios.begin(), ratios.end());
+    std::sort(t_new.begin(), t_new.end());
+    std::sort(t_old.begin(), t_old.end());
+    double load = 0;
+    if (FILE* f = std::fopen("/proc/loadavg", "r")) {
+      if (std::fscanf(f, "%lf", &load) != 1) load = 0;
+      std::fclose(f);
+    }
+    std::cout << fmt::format(
+        "BENCH speedup_vs_{} value={:.4g} unit=ratio new_ms={:.1f} old_ms={:.1f} pairs={} threads={} batch={} "
+        "frames={} load={:.2f}\n",
+        compare, ratios[ratios.size() / 2], t_new[t_new.size() / 2], t_old[t_old.size() / 2], pairs,
+        torch::get_num_threads(), batch, frames, load);
+    return 0;
+  }
   const auto f = time_it(warmup, iters, fwd);
   const auto fb = time_it(warmup, iters, fwd_bwd);
 

@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
 
   torch::manual_seed(0);
   auto model = models::build_model(config.model, data.schema);
-  train::PoseLoss loss(train::PoseLossOptions(d));
+  train::PoseLoss loss{train::PoseLossOptions(d)};
   std::vector<torch::optim::OptimizerParamGroup> groups;
   groups.emplace_back(model->parameters(), std::make_unique<torch::optim::AdamOptions>(1e-3));
   groups.emplace_back(loss->sigma_parameters(), std::make_unique<torch::optim::AdamOptions>(1e-3));

@@ -179,3 +179,53 @@ TEST_CASE("2 Gloo processes on localhost train the weights of 1 process with the
   CHECK(count_lines(dir + "/two/metrics.jsonl") == 7);
   fs::remove_all(dir);
 }
+
+TEST_CASE("ais run --list, --task, --jobs and --collect: array tasks then one table", "[distributed]") {
+  const auto dir = temp_dir("sweep");
+  const std::string exp = dir + "/sweep.yaml";
+  std::ofstream(exp) << "experiment:\n  name: sweep\n  seeds: [0]\n"
+                        "  variants: {a: [model.head.name=ais], b: [model.head.name=direct], "
+                        "c: [model.head.name=interp_only]}\n"
+                        "data:\n  source: files\n  paths: [" +
+                            testing::data_dir() +
+                            "/quaternius/Male_Casual]\n"
+                            "  window: 24\n  eval_window: 24\n  eval_stride: 24\n  test_fraction: 0.2\n"
+                            "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 8}}\n"
+                            "  head: {name: ais, mlp: {depth: 2, width: 8}}\n"
+                            "schedule: {name: dba}\n"
+                            "train:\n  steps: 4\n  batch_size: 2\n  val_every: 4\n  log_every: 2\n"
+                            "  threads: 1\n  workers: 1\n"
+                            "eval: {sets: [algo, rand], batch_size: 8}\n";
+  const std::string runs = dir + "/runs", results = dir + "/results";
+  const std::string list_out = dir + "/list.txt";
+  // --list: one line per run (index, variant, seed, run dir).
+  {
+    std::string cmd = std::string(AIS_BINARY) + " run " + exp + " --runs-dir " + runs + " --list > " + list_out;
+    REQUIRE(std::system(cmd.c_str()) == 0);
+    std::ifstream in(list_out);
+    std::vector<std::string> lines;
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+    REQUIRE(lines.size() == 3);
+    CHECK(lines[1] == "1\tb\t0\t" + runs + "/sweep/default/b/seed0");
+  }
+  // An array task trains and scores its run only, and writes no table.
+  REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--task", "1", "--quiet"}) == 0);
+  CHECK(fs::exists(runs + "/sweep/default/b/seed0/done"));
+  CHECK(fs::exists(runs + "/sweep/default/b/seed0/eval.json"));
+  CHECK(!fs::exists(runs + "/sweep/default/a/seed0"));
+  CHECK(!fs::exists(results + "/sweep.md"));
+  CHECK(run_ais({"run", exp, "--runs-dir", runs, "--task", "3", "--quiet"}) == 2);  // out of range
+  // --collect trains nothing: the table holds the finished run only.
+  REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--collect", "--quiet"}) == 0);
+  CHECK(!fs::exists(runs + "/sweep/default/a/seed0"));
+  std::ifstream md(results + "/sweep.md");
+  const std::string table((std::istreambuf_iterator<char>(md)), {});
+  CHECK_THAT(table, Catch::Contains("| b |") && !Catch::Contains("| a |") && !Catch::Contains("| c |"));
+  // --jobs 2 trains the two missing runs in parallel processes, then the full table.
+  REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--jobs", "2", "--quiet"}) == 0);
+  for (const char* v : {"a", "b", "c"}) CHECK(fs::exists(runs + "/sweep/default/" + v + "/seed0/done"));
+  std::ifstream md2(results + "/sweep.md");
+  const std::string full((std::istreambuf_iterator<char>(md2)), {});
+  CHECK_THAT(full, Catch::Contains("| a |") && Catch::Contains("| b |") && Catch::Contains("| c |"));
+  fs::remove_all(dir);
+}
