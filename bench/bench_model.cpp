@@ -27,22 +27,32 @@ namespace {
 
 struct Stats {
   double median_ms, mean_ms, min_ms;
+  double cpu_median_ms;  ///< process CPU time (all threads): robust to other load on the machine
 };
+
+double cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
 
 template <typename F>
 Stats time_it(int warmup, int iters, F&& f) {
   for (int i = 0; i < warmup; ++i) f();
-  std::vector<double> ms;
+  std::vector<double> ms, cpu;
   for (int i = 0; i < iters; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_ms();
     f();
+    cpu.push_back(cpu_ms() - c0);
     ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(ms.begin(), ms.end());
+  std::sort(cpu.begin(), cpu.end());
   double sum = 0;
   for (double m : ms) sum += m;
-  return {ms[ms.size() / 2], sum / ms.size(), ms.front()};
+  return {ms[ms.size() / 2], sum / ms.size(), ms.front(), cpu[cpu.size() / 2]};
 }
 
 // The model's forward as it was computed before the optimisations in docs/performance.md:
@@ -177,16 +187,19 @@ int main(int argc, char** argv) {
           (baseline_forward(*model, mb, torch_lstm, unfused) - model->forward(mb).p_pred).abs().max().item<double>();
       std::cout << fmt::format("max |new - old| forward = {:.3g}\n", diff);
     }
-    std::vector<double> ratios, t_new, t_old;
+    std::vector<double> ratios, t_new, t_old, cpu_ratios;
     for (int p = 0; p < pairs; ++p) {
       const auto a = time_it(1, iters, fwd_bwd);
       const auto b = time_it(1, iters, old_fwd_bwd);
       t_new.push_back(a.median_ms);
       t_old.push_back(b.median_ms);
       ratios.push_back(b.median_ms / a.median_ms);
-      std::cout << fmt::format("pair {}: new {:.1f} ms, old ({}) {:.1f} ms\n", p, a.median_ms, compare, b.median_ms);
+      cpu_ratios.push_back(b.cpu_median_ms / a.cpu_median_ms);
+      std::cout << fmt::format("pair {}: new {:.1f} ms (cpu {:.1f}), old ({}) {:.1f} ms (cpu {:.1f})\n", p,
+                               a.median_ms, a.cpu_median_ms, compare, b.median_ms, b.cpu_median_ms);
     }
     std::sort(ratios.begin(), ratios.end());
+    std::sort(cpu_ratios.begin(), cpu_ratios.end());
     std::sort(t_new.begin(), t_new.end());
     std::sort(t_old.begin(), t_old.end());
     double load = 0;
@@ -195,9 +208,10 @@ int main(int argc, char** argv) {
       std::fclose(f);
     }
     std::cout << fmt::format(
-        "BENCH speedup_vs_{} value={:.4g} unit=ratio new_ms={:.1f} old_ms={:.1f} pairs={} threads={} batch={} "
-        "frames={} load={:.2f}\n",
-        compare, ratios[ratios.size() / 2], t_new[t_new.size() / 2], t_old[t_old.size() / 2], pairs,
+        "BENCH speedup_vs_{} value={:.4g} unit=ratio cpu_time_ratio={:.4g} new_ms={:.1f} old_ms={:.1f} pairs={} "
+        "threads={} batch={} frames={} load={:.2f}\n",
+        compare, ratios[ratios.size() / 2], cpu_ratios[cpu_ratios.size() / 2], t_new[t_new.size() / 2],
+        t_old[t_old.size() / 2], pairs,
         torch::get_num_threads(), batch, frames, load);
     return 0;
   }

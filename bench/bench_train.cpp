@@ -127,10 +127,11 @@ int main(int argc, char** argv) {
   train::BatchPipeline pipeline(data, schedules::make_schedule(config.schedule), po);
   model->train();
   std::vector<double> step_s;
-  double wait_before = 0, t_start = 0;
+  double wait_before = 0, t_start = 0, cpu_start = 0;
   for (int64_t s = 0; s < warmup + steps; ++s) {
     if (s == warmup) {
       t_start = bench::now_s();
+      cpu_start = bench::cpu_s();
       wait_before = pipeline.wait_seconds();
     }
     const double t0 = bench::now_s();
@@ -144,6 +145,7 @@ int main(int argc, char** argv) {
     if (s >= warmup) step_s.push_back(bench::now_s() - t0);
   }
   const double elapsed = bench::now_s() - t_start;
+  const double cpu = bench::cpu_s() - cpu_start;
   const double wait = pipeline.wait_seconds() - wait_before;
   const auto flops = bench::ais_bilstm_flops(
       static_cast<double>(batch), static_cast<double>(frames), static_cast<double>(d), 256, 2, 256);
@@ -154,6 +156,8 @@ int main(int argc, char** argv) {
   bench::report("train_windows_per_s", static_cast<double>(batch * steps) / elapsed, "windows/s",
                 ctx + fmt::format(" steps={} data_wait_fraction={:.3f}", steps, wait / elapsed));
   bench::report("train_step_median_ms", 1e3 * med, "ms", ctx);
+  // Process CPU time per step (all threads, data workers included): less sensitive to load.
+  bench::report("train_step_cpu_ms", 1e3 * cpu / static_cast<double>(steps), "ms", ctx);
   bench::report("train_step_gflop", flops.train_step() / 1e9, "GFLOP", ctx);
   const double achieved = flops.train_step() / med / 1e9;
   bench::report("train_step_gflops", achieved, "GFLOP/s", ctx);

@@ -123,6 +123,7 @@ def train(args):
     for step in range(args.warmup + args.steps):
         if step == args.warmup:
             t_start = time.perf_counter()
+            cpu_start = time.process_time()
         t0 = time.perf_counter()
         s0, p_prev, p_next, keymask, target = data.batch(args.batch)
         pred = model(s0, p_prev, p_next, keymask)
@@ -134,11 +135,13 @@ def train(args):
         if step >= args.warmup:
             times.append(time.perf_counter() - t0)
     elapsed = time.perf_counter() - t_start
+    cpu = time.process_time() - cpu_start
     ctx = (f"threads={torch.get_num_threads()} batch={args.batch} frames={args.frames} D={dim} "
            f"load={load_average():.2f}")
     bench_line("train_windows_per_s", args.batch * args.steps / elapsed, "windows/s",
                ctx + f" steps={args.steps}")
     bench_line("train_step_median_ms", 1e3 * statistics.median(times), "ms", ctx)
+    bench_line("train_step_cpu_ms", 1e3 * cpu / args.steps, "ms", ctx)
     bench_line("train_peak_rss", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "MiB", ctx)
 
 

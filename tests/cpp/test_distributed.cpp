@@ -180,7 +180,7 @@ TEST_CASE("2 Gloo processes on localhost train the weights of 1 process with the
   fs::remove_all(dir);
 }
 
-TEST_CASE("ais run --list, --task, --jobs and --collect: array tasks then one table", "[distributed]") {
+TEST_CASE("ais run with --list then --task then --collect then --jobs gives one table", "[distributed]") {
   const auto dir = temp_dir("sweep");
   const std::string exp = dir + "/sweep.yaml";
   std::ofstream(exp) << "experiment:\n  name: sweep\n  seeds: [0]\n"

@@ -1,5 +1,7 @@
 #include "aislib/eval/metrics.h"
 
+#include <ATen/Parallel.h>
+
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -44,6 +46,58 @@ torch::Tensor resolve_lengths(const torch::Tensor& lengths, int64_t B, int64_t N
   return len;
 }
 
+// STL1 on CPU by direct loops: subsequence i is compared at its own shifts |δ| <= L_i only, so
+// the work is Σ_i (2 L_i + 1) L_i D instead of (2 max_i L_i + 1) N D for the vectorised form (one
+// long hold made every frame pay for the longest shift range). Subsequences run in parallel.
+template <typename T>
+torch::Tensor stl1_cpu(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
+                       const torch::Tensor& key, const torch::Tensor& len) {
+  const int64_t B = pred_in.size(0), N = pred_in.size(1), D = pred_in.size(2);
+  auto pred = pred_in.contiguous();
+  auto gt = gt_in.contiguous();
+  auto key_c = key.contiguous();
+  const T* p = pred.data_ptr<T>();
+  const T* g = gt.data_ptr<T>();
+  const bool* k = key_c.data_ptr<bool>();
+  const int64_t* l = len.data_ptr<int64_t>();
+  auto out = torch::zeros({B}, pred.options());
+  T* o = out.data_ptr<T>();
+  for (int64_t b = 0; b < B; ++b) {
+    const int64_t n = l[b], last = n - 1;
+    std::vector<int64_t> keys;
+    for (int64_t t = 0; t < n; ++t) {
+      if (k[b * N + t]) keys.push_back(t);
+    }
+    const int64_t segments = static_cast<int64_t>(keys.size()) - 1;
+    if (segments < 1) continue;
+    std::vector<T> best(segments);
+    const T* pb = p + b * N * D;
+    const T* gb = g + b * N * D;
+    at::parallel_for(0, segments, 1, [&](int64_t first, int64_t end) {
+      for (int64_t i = first; i < end; ++i) {
+        const int64_t s = keys[i], e = keys[i + 1], L = e - s;
+        T lowest = std::numeric_limits<T>::infinity();
+        for (int64_t delta = std::max(-L, -s); delta <= std::min(L, last - (e - 1)); ++delta) {
+          T cost = 0;
+          for (int64_t j = 0; j < L; ++j) {
+            const T* gr = gb + (s + j) * D;
+            const T* pr = pb + (s + j + delta) * D;
+            T row = 0;
+            for (int64_t d = 0; d < D; ++d) row += std::abs(gr[d] - pr[d]);
+            cost += row;
+          }
+          lowest = std::min(lowest, cost);
+        }
+        best[i] = lowest;
+      }
+    });
+    T total = 0;
+    for (T v : best) total += v;
+    o[b] = total / static_cast<T>(n);
+  }
+  return out;
+}
+
 }  // namespace
 
 torch::Tensor stl1(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
@@ -67,6 +121,9 @@ torch::Tensor stl1(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
   auto last = (len - 1).unsqueeze(1);
   auto valid = t < len.unsqueeze(1);
   auto key = (keymask.to(dev, torch::kBool) | (t == 0) | (t == last)) & valid;
+  if (dev.is_cpu() && (dtype == torch::kFloat || dtype == torch::kDouble)) {
+    return dtype == torch::kFloat ? stl1_cpu<float>(pred, gt, key, len) : stl1_cpu<double>(pred, gt, key, len);
+  }
   // l(t): the keypose that opens the subsequence frame t belongs to.
   auto prev = std::get<0>(torch::where(key, t, torch::full_like(t, -1)).cummax(1));
   // r(t), then the end (exclusive) of the subsequence starting at key s: r(s + 1).
@@ -150,8 +207,13 @@ namespace {
 
 /// NPSS pieces of sequences that all have T frames: x [B, T, D].
 NpssParts npss_same_length(const torch::Tensor& pred, const torch::Tensor& gt) {
+  // (Re X_k)^2 for k = 0..T-1. The input is real, so X_{T-k} = conj(X_k): the real FFT's
+  // floor(T/2) + 1 bins give every bin (the rest mirrored), at half the cost of a complex FFT.
   auto power = [](const torch::Tensor& x) {
-    return torch::real(torch::fft::fft(x, c10::nullopt, /*dim=*/1)).square();
+    const int64_t T = x.size(1);
+    auto half = torch::real(torch::fft::rfft(x, c10::nullopt, /*dim=*/1)).square();
+    if (T - T / 2 - 1 <= 0) return half.narrow(1, 0, T).contiguous();
+    return torch::cat({half, half.narrow(1, 1, T - T / 2 - 1).flip({1})}, 1);
   };
   auto gt_power = power(gt), pred_power = power(pred);
   auto gt_total = gt_power.sum(1, /*keepdim=*/true);
