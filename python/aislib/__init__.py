@@ -33,7 +33,7 @@ from ._aislib import (CheckpointError, ConfigError, DataError, Error, IoError,  
                       ParseError, UsageError, log_level, set_log_level)
 
 # The compiled submodules, importable as aislib.<area> (import aislib.schedules works too).
-_AREAS = ("geometry", "io", "rig", "data", "schedules", "models", "eval", "train")
+_AREAS = ("geometry", "io", "rig", "data", "schedules", "models", "eval", "train", "infer")
 for _name in _AREAS:
     _module = getattr(_aislib, _name)
     _module.__name__ = f"aislib.{_name}"

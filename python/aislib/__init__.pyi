@@ -9,6 +9,7 @@ from . import schedules as schedules
 from . import models as models
 from . import eval as eval
 from . import train as train
+from . import infer as infer
 from . import nn as nn
 from ._aislib import (CheckpointError as CheckpointError, ConfigError as ConfigError,
                       DataError as DataError, Error as Error, IoError as IoError,

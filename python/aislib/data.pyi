@@ -15,6 +15,7 @@ import aislib.schedules
 import aislib.models
 import aislib.eval
 import aislib.train
+import aislib.infer
 
 class Split:
     def __init__(*args: Any, **kwargs: Any) -> Any: ...

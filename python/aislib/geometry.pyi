@@ -15,6 +15,7 @@ import aislib.schedules
 import aislib.models
 import aislib.eval
 import aislib.train
+import aislib.infer
 
 def axis_angle_to_matrix(aa: torch.Tensor) -> torch.Tensor:
     """

@@ -15,6 +15,7 @@ import aislib.schedules
 import aislib.models
 import aislib.eval
 import aislib.train
+import aislib.infer
 
 class Attribute:
     def __init__(self, name: str, kind: aislib.rig.AttributeKind, num_states: int = ...) -> None:

@@ -15,6 +15,7 @@ import aislib.schedules
 import aislib.models
 import aislib.eval
 import aislib.train
+import aislib.infer
 
 class EvalSet:
     """
