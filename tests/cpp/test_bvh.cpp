@@ -410,17 +410,20 @@ TEST_CASE("BVH malformed input: each error names file, line and what was expecte
 }
 
 TEST_CASE("BVH resource bounds: absurd frame counts and nesting depth", "[bvh]") {
-  SECTION("a header claiming 10^12 frames reserves only what the text can hold") {
+  SECTION("a header claiming 10^12 frames is an error under either policy, before any work") {
     const std::string text = edit(kSmall, "Frames: 2", "Frames: 1000000000000");
-    ScopedLogLevel quiet(core::LogLevel::kError);
-    const BvhClip clip = io::parse_bvh(text, "x.bvh");
-    CHECK(clip.num_frames == 2);
-    CHECK(clip.motion.capacity() < 100);
+    const std::string message =
+        "x.bvh:17: 'Frames:' declares 1000000000000 frames; at most 10000000 are supported";
+    CHECK_THROWS_WITH(io::parse_bvh(text, "x.bvh"), message);
     io::BvhReadOptions strict;
     strict.frame_count_policy = FrameCountPolicy::kStrict;
-    CHECK_THROWS_WITH(io::parse_bvh(text, "x.bvh", strict),
-                      Catch::Contains("x.bvh:17: 'Frames:' declares 1000000000000 frames but the "
-                                      "file holds 2 frame lines"));
+    CHECK_THROWS_WITH(io::parse_bvh(text, "x.bvh", strict), message);
+    // Within the bound, a header larger than the text reserves only what the text can hold.
+    const std::string many = edit(kSmall, "Frames: 2", "Frames: 10000000");
+    ScopedLogLevel quiet(core::LogLevel::kError);
+    const BvhClip clip = io::parse_bvh(many, "x.bvh");
+    CHECK(clip.num_frames == 2);
+    CHECK(clip.motion.capacity() < 100);
   }
   SECTION("nesting deeper than kMaxBvhDepth is an error, exactly kMaxBvhDepth parses") {
     auto nested = [](int depth) {

@@ -326,11 +326,58 @@ struct Document::Impl {
   std::string base_dir;
 };
 
+namespace {
+/// 1-based line of the first byte that is not well-formed UTF-8, or 0 if all are. YAML is UTF-8,
+/// and a config's strings end up in JSON (config.json, checkpoints), which must be UTF-8 too.
+int first_bad_utf8_line(const std::string& text) {
+  int line = 1;
+  const auto* p = reinterpret_cast<const unsigned char*>(text.data());
+  const auto* end = p + text.size();
+  while (p < end) {
+    const unsigned char c = *p;
+    if (c == '\n') ++line;
+    if (c < 0x80) {
+      ++p;
+      continue;
+    }
+    int n = 0;
+    uint32_t cp = 0;
+    if ((c & 0xE0) == 0xC0) {
+      n = 1;
+      cp = c & 0x1F;
+    } else if ((c & 0xF0) == 0xE0) {
+      n = 2;
+      cp = c & 0x0F;
+    } else if ((c & 0xF8) == 0xF0) {
+      n = 3;
+      cp = c & 0x07;
+    } else {
+      return line;
+    }
+    if (end - p <= n) return line;
+    for (int k = 1; k <= n; ++k) {
+      if ((p[k] & 0xC0) != 0x80) return line;
+      cp = (cp << 6) | (p[k] & 0x3F);
+    }
+    // Overlong forms, surrogates and values past U+10FFFF are not UTF-8.
+    if ((n == 1 && cp < 0x80) || (n == 2 && cp < 0x800) || (n == 3 && cp < 0x10000) ||
+        cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) {
+      return line;
+    }
+    p += n + 1;
+  }
+  return 0;
+}
+}  // namespace
+
 std::shared_ptr<Document::Impl> Document::parse(const std::string& text,
                                                 const std::string& source) {
   auto out = std::make_shared<Impl>();
   Impl& impl = *out;
   impl.source = source;
+  if (const int line = first_bad_utf8_line(text)) {
+    throw core::ParseError(source, line, "not valid UTF-8 text");
+  }
   try {
     impl.root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
@@ -370,6 +417,7 @@ void Document::set(const std::string& assignment) {
     throw ConfigError(impl_->source, {{"", 0, "override '" + assignment + "': " + why}});
   };
   if (eq == std::string::npos) fail("expected key.path=value");
+  if (first_bad_utf8_line(assignment) != 0) fail("not valid UTF-8 text");
   const std::string path = assignment.substr(0, eq);
   std::vector<std::string> parts;
   std::stringstream ss(path);

@@ -116,7 +116,8 @@ EvalSubject make_subject(const std::string& spec) {
   subject.label = std::filesystem::path(spec).filename().string();
   subject.schema = checkpoint->schema;
   subject.normalizer = checkpoint->normalizer;
-  subject.predictor = [checkpoint](const rig::MaskedBatch& batch, const rig::RigSchema&) {
+  subject.predictor = [checkpoint, spec](const rig::MaskedBatch& batch, const rig::RigSchema&) {
+    models::require_pose_dim(*checkpoint, spec, batch.s0.size(-1) - 1);
     torch::NoGradGuard no_grad;
     return checkpoint->model->forward(batch).p_pred;
   };

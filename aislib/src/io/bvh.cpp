@@ -20,6 +20,11 @@ namespace {
 
 using core::ParseError;
 
+// Resource bounds (docs/security.md): a header or hierarchy past them is a ParseError before any
+// work. 10^7 frames is about 92 hours at 30 fps.
+constexpr long long kMaxBvhFrames = 10'000'000;
+constexpr int kMaxBvhJoints = 10'000;
+
 inline bool is_blank(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
 }
@@ -304,6 +309,9 @@ class Parser {
   /// Reads "<name> { OFFSET x y z [CHANNELS n ...]" after ROOT/JOINT; returns the joint index.
   int open_joint(int parent, int keyword_line) {
     const char* keyword = parent < 0 ? "ROOT" : "JOINT";
+    if (clip_.joints.size() >= static_cast<size_t>(kMaxBvhJoints)) {
+      fail(keyword_line, "more than " + std::to_string(kMaxBvhJoints) + " joints");
+    }
     std::string_view name = cur_.rest_of_line();
     // Some writers put the brace on the name's line: "JOINT Spine {".
     const bool brace_on_line = !name.empty() && name.back() == '{';
@@ -384,6 +392,10 @@ class Parser {
       if (ec != std::errc() || ptr != tok.data() + tok.size() || declared < 0) {
         fail(line, "'Frames:' expects a non-negative integer, got " + quote(tok));
       }
+      if (declared > kMaxBvhFrames) {
+        fail(line, "'Frames:' declares " + std::to_string(declared) + " frames; at most " +
+                       std::to_string(kMaxBvhFrames) + " are supported");
+      }
     }
     int time_line = 0;
     {
@@ -456,13 +468,13 @@ class Parser {
       }
       clip_.motion.insert(clip_.motion.end(), row.begin(), row.end());
       ++frames;
-      if (frames > std::numeric_limits<int>::max()) fail(line, "too many frames");
+      if (frames > kMaxBvhFrames) {
+        fail(line, "more than " + std::to_string(kMaxBvhFrames) + " frame lines");
+      }
     }
     if (nc == 0) {
-      // Frame lines without values cannot be told from blank lines: the header is all there is.
-      if (declared > std::numeric_limits<int>::max()) {
-        fail(cur_.eof_line(), "'Frames:' declares more frames than supported");
-      }
+      // Frame lines without values cannot be told from blank lines: the header is all there is
+      // (and it is bounded by kMaxBvhFrames).
       return declared;
     }
     return frames;

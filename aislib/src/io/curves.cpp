@@ -28,6 +28,8 @@ constexpr double kSolverTolerance = 1e-15;
 constexpr int kSolverMaxIterations = 200;
 // Key frames must round to an int; Blender's own limit (MAXFRAME) is about 1e6.
 constexpr double kMaxFrame = 1e9;
+// Longest frame range a clip may span (as io::kMaxBvhFrames for BVH).
+constexpr long long kMaxClipFrames = 10'000'000;
 
 const char* const kInterpolationNames = "CONSTANT, LINEAR, BEZIER";
 const char* const kExtrapolationNames = "CONSTANT, LINEAR";
@@ -644,6 +646,20 @@ CurveClip parse_curves(const std::string& text, const std::string& source) {
   if (clip.frame_end < clip.frame_start) {
     r.fail("frame_range", "end " + std::to_string(clip.frame_end) + " is before start " +
                               std::to_string(clip.frame_start));
+  }
+  // Key frames (|f| <= kMaxFrame) minus frame_start must fit an int, and sampling allocates a
+  // value per frame: an absurd range is an error, not an attempt.
+  for (int i = 0; i < 2; ++i) {
+    const int f = i == 0 ? clip.frame_start : clip.frame_end;
+    if (std::fabs(static_cast<double>(f)) > kMaxFrame) {
+      r.fail(index_path("frame_range", static_cast<size_t>(i)),
+             "frame " + std::to_string(f) + " is out of range");
+    }
+  }
+  const long long span = static_cast<long long>(clip.frame_end) - clip.frame_start + 1;
+  if (span > kMaxClipFrames) {
+    r.fail("frame_range", "spans " + std::to_string(span) + " frames; at most " +
+                              std::to_string(kMaxClipFrames) + " are supported");
   }
 
   const json& curves = r.array(r.field(root, "", "fcurves"), "fcurves");

@@ -1,6 +1,7 @@
 #include "aislib/models/checkpoint.h"
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <c10/core/CPUAllocator.h>
 #include <fcntl.h>
 #include <torch/types.h>
 #include <unistd.h>
@@ -9,11 +10,13 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <mutex>
 #include <sstream>
 #include <utility>
 #include <vector>
 
+#include "aislib/core/files.h"
 #include "aislib/models/builder.h"
 
 namespace aislib::models {
@@ -79,42 +82,6 @@ std::vector<std::pair<std::string, torch::Tensor>> model_tensors(const torch::nn
   return out;
 }
 
-void write_atomically(const std::string& path, const std::string& bytes) {
-  const std::filesystem::path target(path);
-  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) throw core::IoError("cannot write " + tmp + ": " + std::strerror(errno));
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const std::string why = std::strerror(errno);
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      throw core::IoError("cannot write " + tmp + ": " + why);
-    }
-    done += static_cast<size_t>(n);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const std::string why = std::strerror(errno);
-    ::unlink(tmp.c_str());
-    throw core::IoError("cannot flush " + tmp + ": " + why);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    ::unlink(tmp.c_str());
-    throw core::IoError("cannot rename " + tmp + " to " + path + ": " + why);
-  }
-  // Make the rename itself durable.
-  const std::string dir = target.has_parent_path() ? target.parent_path().string() : ".";
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-}
-
 struct Parsed {
   std::string bytes;
   nlohmann::json header;
@@ -122,11 +89,9 @@ struct Parsed {
   size_t data_end = 0;
 };
 
-Parsed parse_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw CheckpointError("cannot open checkpoint " + path);
+Parsed parse_bytes(std::string bytes, const std::string& path) {
   Parsed p;
-  p.bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  p.bytes = std::move(bytes);
   const std::string& s = p.bytes;
   auto fail = [&](const std::string& why) -> CheckpointError {
     return CheckpointError("checkpoint " + path + ": " + why);
@@ -165,7 +130,31 @@ Parsed parse_file(const std::string& path) {
   p.data_start = align_up(kFixedHeader + header_bytes);
   p.data_end = s.size() - 8;
   if (p.data_start > p.data_end) throw fail("header padding exceeds the file");
+  if (!p.header.is_object()) throw fail("malformed header: not a JSON object");
   return p;
+}
+
+Parsed parse_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw CheckpointError("cannot open checkpoint " + path);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw CheckpointError("cannot read checkpoint " + path);
+  return parse_bytes(std::move(bytes), path);
+}
+
+/// A JSON integer (not a float: converting 1e300 to an integer type is undefined behaviour).
+int64_t table_integer(const nlohmann::json& j, const std::string& path, const std::string& what) {
+  if (j.is_number_unsigned()) {
+    const auto v = j.get<uint64_t>();
+    if (v > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
+      throw CheckpointError("checkpoint " + path + ": " + what + " is out of range");
+    }
+    return static_cast<int64_t>(v);
+  }
+  if (!j.is_number_integer()) {
+    throw CheckpointError("checkpoint " + path + ": " + what + " is not an integer");
+  }
+  return j.get<int64_t>();
 }
 
 struct TableEntry {
@@ -179,7 +168,11 @@ struct TableEntry {
 std::vector<TableEntry> tensor_table(const Parsed& p, const std::string& path) {
   std::vector<TableEntry> out;
   try {
-    for (const auto& t : p.header.at("tensors")) {
+    const auto& tensors = p.header.at("tensors");
+    if (!tensors.is_array()) {
+      throw CheckpointError("checkpoint " + path + ": malformed tensor table: not an array");
+    }
+    for (const auto& t : tensors) {
       TableEntry e;
       e.name = t.at("name").get<std::string>();
       const auto dtype = dtype_from_name(t.at("dtype").get<std::string>());
@@ -188,15 +181,39 @@ std::vector<TableEntry> tensor_table(const Parsed& p, const std::string& path) {
                               "' has unknown dtype " + t.at("dtype").get<std::string>());
       }
       e.dtype = *dtype;
-      e.shape = t.at("shape").get<std::vector<int64_t>>();
-      e.offset = t.at("offset").get<size_t>();
-      e.bytes = t.at("bytes").get<size_t>();
-      int64_t numel = 1;
-      for (int64_t d : e.shape) numel *= d;
-      if (e.bytes != static_cast<size_t>(numel) * c10::elementSize(e.dtype) ||
-          e.offset > p.data_end - p.data_start || e.bytes > p.data_end - p.data_start - e.offset) {
-        throw CheckpointError("checkpoint " + path + ": tensor '" + e.name +
-                              "' has an inconsistent size or offset");
+      const std::string what = "tensor '" + e.name + "'";
+      const auto& shape = t.at("shape");
+      if (!shape.is_array() || shape.size() > 16) {
+        throw CheckpointError("checkpoint " + path + ": " + what + " has a malformed shape");
+      }
+      const size_t available = p.data_end - p.data_start;
+      // Every product stays below the data size, so it cannot overflow.
+      size_t numel = 1;
+      for (const auto& jd : shape) {
+        const int64_t d = table_integer(jd, path, what + " shape");
+        if (d < 0 || (d > 0 && numel > available / static_cast<size_t>(d))) {
+          throw CheckpointError("checkpoint " + path + ": " + what + " has a shape " +
+                                shape.dump() + " larger than the file");
+        }
+        e.shape.push_back(d);
+        numel *= static_cast<size_t>(d);
+      }
+      const int64_t offset = table_integer(t.at("offset"), path, what + " offset");
+      const int64_t bytes = table_integer(t.at("bytes"), path, what + " size");
+      if (offset < 0 || bytes < 0 ||
+          static_cast<size_t>(bytes) != numel * c10::elementSize(e.dtype) ||
+          static_cast<size_t>(offset) > available ||
+          static_cast<size_t>(bytes) > available - static_cast<size_t>(offset)) {
+        throw CheckpointError("checkpoint " + path + ": " + what +
+                              " has an inconsistent size or offset");
+      }
+      e.offset = static_cast<size_t>(offset);
+      e.bytes = static_cast<size_t>(bytes);
+      for (const auto& other : out) {
+        if (other.name == e.name) {
+          throw CheckpointError("checkpoint " + path + ": tensor '" + e.name +
+                                "' appears twice in the tensor table");
+        }
       }
       out.push_back(std::move(e));
     }
@@ -239,6 +256,95 @@ void load_into(const Parsed& p, const std::string& path, torch::nn::Module& mode
                             "' that the model lacks");
     }
   }
+}
+
+/// Building a model from an untrusted config must not allocate without bound (hidden: 10^9 would
+/// ask for terabytes before any tensor is compared). While a BuildBudget is alive on a thread,
+/// every CPU tensor allocation of that thread is charged to it; the model a consistent checkpoint
+/// describes needs about as many bytes as the file's tensor data.
+struct BuildBudget;
+thread_local BuildBudget* t_budget = nullptr;
+
+struct BuildBudget {
+  size_t left;
+  std::string path;
+  size_t limit;
+  BuildBudget(size_t bytes, std::string file) : left(bytes), path(std::move(file)), limit(bytes) {
+    t_budget = this;
+  }
+  ~BuildBudget() { t_budget = nullptr; }
+  BuildBudget(const BuildBudget&) = delete;
+  BuildBudget& operator=(const BuildBudget&) = delete;
+};
+
+class BudgetAllocator final : public c10::Allocator {
+ public:
+  explicit BudgetAllocator(c10::Allocator* base) : base_(base) {}
+  c10::DataPtr allocate(size_t n) const override {
+    if (BuildBudget* b = t_budget) {
+      if (n > b->left) {
+        const std::string path = b->path;
+        const size_t limit = b->limit;
+        t_budget = nullptr;  // the error message below allocates no tensors, but be safe
+        throw CheckpointError("checkpoint " + path +
+                              ": its model config describes a model larger than the " +
+                              std::to_string(limit) +
+                              " bytes its tensor data allows (inconsistent checkpoint)");
+      }
+      b->left -= n;
+    }
+    return base_->allocate(n);
+  }
+  c10::DeleterFnPtr raw_deleter() const override { return base_->raw_deleter(); }
+
+ private:
+  c10::Allocator* base_;
+};
+
+void install_budget_allocator() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    static BudgetAllocator allocator(c10::GetCPUAllocator());
+    c10::SetCPUAllocator(&allocator, /*priority=*/0);
+  });
+}
+
+Checkpoint load_parsed(const Parsed& p, const std::string& path) {
+  Checkpoint ck;
+  try {
+    ck.config = model_config_from_json(p.header.at("model"), path + " (model config)");
+    ck.schema = rig::RigSchema::from_json(p.header.at("schema"));
+    const auto& norm = p.header.at("normalizer");
+    if (!norm.is_null()) ck.normalizer = rig::Normalizer::from_json(norm);
+    ck.metadata = p.header.value("metadata", nlohmann::json());
+  } catch (const CheckpointError&) {
+    throw;
+  } catch (const std::exception& e) {
+    // A stored config that does not validate is a broken checkpoint (exit code 6), not a
+    // mistake in the user's own config.
+    throw CheckpointError("checkpoint " + path + ": " + e.what());
+  }
+  if (ck.normalizer && ck.normalizer->mean().numel() != ck.schema.pose_dim()) {
+    throw CheckpointError("checkpoint " + path + ": its normaliser has " +
+                          std::to_string(ck.normalizer->mean().numel()) +
+                          " values but its rig schema has D = " +
+                          std::to_string(ck.schema.pose_dim()));
+  }
+  install_budget_allocator();
+  {
+    const size_t data = p.data_end - p.data_start;
+    BuildBudget budget(2 * data + (size_t{64} << 20), path);
+    try {
+      ck.model = build_model(ck.config, ck.schema);
+    } catch (const CheckpointError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw CheckpointError("checkpoint " + path + ": cannot build its model: " + e.what());
+    }
+  }
+  load_into(p, path, *ck.model);
+  ck.model->eval();
+  return ck;
 }
 
 }  // namespace
@@ -324,29 +430,23 @@ void save_checkpoint(const std::string& path, const ModelImpl& model,
                 c.numel() * c.element_size());
   }
   put_u64(bytes, bytes.size() - 8, fnv1a64(bytes.data(), bytes.size() - 8));
-  write_atomically(path, bytes);
+  core::write_file_atomic(path, bytes);
 }
 
 nlohmann::json read_checkpoint_header(const std::string& path) { return parse_file(path).header; }
 
-Checkpoint load_checkpoint(const std::string& path) {
-  const Parsed p = parse_file(path);
-  Checkpoint ck;
-  try {
-    ck.config = model_config_from_json(p.header.at("model"), path + " (model config)");
-    ck.schema = rig::RigSchema::from_json(p.header.at("schema"));
-    const auto& norm = p.header.at("normalizer");
-    if (!norm.is_null()) ck.normalizer = rig::Normalizer::from_json(norm);
-    ck.metadata = p.header.value("metadata", nlohmann::json());
-  } catch (const config::ConfigError&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw CheckpointError("checkpoint " + path + ": " + e.what());
-  }
-  ck.model = build_model(ck.config, ck.schema);
-  load_into(p, path, *ck.model);
-  ck.model->eval();
-  return ck;
+Checkpoint load_checkpoint(const std::string& path) { return load_parsed(parse_file(path), path); }
+
+Checkpoint load_checkpoint_bytes(std::string bytes, const std::string& source) {
+  return load_parsed(parse_bytes(std::move(bytes), source), source);
+}
+
+void require_pose_dim(const Checkpoint& checkpoint, const std::string& source, int64_t data_dim,
+                      const std::string& what) {
+  if (data_dim == checkpoint.schema.pose_dim()) return;
+  throw core::DataError("dimension mismatch: " + what + " has D = " + std::to_string(data_dim) +
+                        " but checkpoint " + source + " was trained on D = " +
+                        std::to_string(checkpoint.schema.pose_dim()));
 }
 
 void load_weights(const std::string& path, ModelImpl& model) {

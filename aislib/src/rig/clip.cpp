@@ -487,6 +487,9 @@ Normalizer Normalizer::from_json(const nlohmann::json& j) {
   for (double s : scale) {
     if (!(s > 0) || !std::isfinite(s)) throw core::DataError("normaliser scale must be positive and finite");
   }
+  for (double m : mean) {
+    if (!std::isfinite(m)) throw core::DataError("normaliser mean must be finite");
+  }
   n.mean_ = torch::tensor(mean, torch::kDouble).to(torch::kFloat);
   n.scale_ = torch::tensor(scale, torch::kDouble).to(torch::kFloat);
   return n;

@@ -1,5 +1,7 @@
 #include "aislib/rig/masking.h"
 
+#include "aislib/core/error.h"
+
 #include <torch/torch.h>
 
 #include <stdexcept>
@@ -59,8 +61,8 @@ torch::Tensor keymask_from_indices(const std::vector<int64_t>& keys, int64_t num
   auto acc = mask.accessor<bool, 1>();
   for (int64_t k : keys) {
     if (k < 0 || k >= num_frames) {
-      throw std::out_of_range("keypose " + std::to_string(k) + " outside [0, " +
-                              std::to_string(num_frames - 1) + "]");
+      throw core::DataError("keypose " + std::to_string(k) + " is outside the clip (frames 0 to " +
+                            std::to_string(num_frames - 1) + ")");
     }
     acc[k] = true;
   }

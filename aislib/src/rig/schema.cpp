@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <nlohmann/json.hpp>
+#include <limits>
 #include <set>
 #include <stdexcept>
 
@@ -204,6 +205,19 @@ nlohmann::json RigSchema::to_json() const {
   return {{"controllers", cs}, {"pose_dim", pose_dim_}};
 }
 
+namespace {
+/// A JSON integer that fits an int; a float such as 1e300 would make get<int>() undefined.
+int json_int(const nlohmann::json& j, const char* what) {
+  if (!j.is_number_integer() || j.get<int64_t>() < std::numeric_limits<int>::min() ||
+      (j.is_number_unsigned() ? j.get<uint64_t>() > static_cast<uint64_t>(std::numeric_limits<int>::max())
+                              : j.get<int64_t>() > std::numeric_limits<int>::max())) {
+    throw std::invalid_argument(std::string("malformed rig schema: ") + what + " must be an integer, got " +
+                                j.dump());
+  }
+  return static_cast<int>(j.get<int64_t>());
+}
+}  // namespace
+
 RigSchema RigSchema::from_json(const nlohmann::json& j) {
   RigSchema schema;
   try {
@@ -214,7 +228,7 @@ RigSchema RigSchema::from_json(const nlohmann::json& j) {
         Attribute a;
         a.name = ja.at("name").get<std::string>();
         a.kind = parse_attribute_kind(ja.at("kind").get<std::string>());
-        if (ja.contains("num_states")) a.num_states = ja.at("num_states").get<int>();
+        if (ja.contains("num_states")) a.num_states = json_int(ja.at("num_states"), "num_states");
         c.attributes.push_back(a);
       }
       schema.add_controller(std::move(c));
@@ -222,9 +236,9 @@ RigSchema RigSchema::from_json(const nlohmann::json& j) {
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("malformed rig schema: ") + e.what());
   }
-  if (j.contains("pose_dim") && j.at("pose_dim").get<int>() != schema.pose_dim()) {
+  if (j.contains("pose_dim") && json_int(j.at("pose_dim"), "pose_dim") != schema.pose_dim()) {
     throw std::invalid_argument("rig schema declares pose_dim " +
-                                std::to_string(j.at("pose_dim").get<int>()) +
+                                std::to_string(json_int(j.at("pose_dim"), "pose_dim")) +
                                 " but its controllers give " + std::to_string(schema.pose_dim()));
   }
   return schema;

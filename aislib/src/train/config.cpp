@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "aislib/core/error.h"
+#include "aislib/config/paths.h"
 #include "aislib/models/builder.h"
 
 namespace fs = std::filesystem;
@@ -166,7 +167,7 @@ RunConfig read_run_config(const config::Document& doc, const std::vector<std::st
   config::Diagnostics diag;
   Section root = doc.root(diag);
   RunConfig c;
-  c.name = root.string("name", c.name);
+  c.name = config::path_component(root, "name", c.name);  // the default run directory is runs/<name>
   for (const auto& key : allow) root.allow(key);
   root.allow("defaults");
   c.data = read_data(root.section("data"));

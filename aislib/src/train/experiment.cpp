@@ -15,6 +15,7 @@
 #include <torch/torch.h>
 
 #include "aislib/core/error.h"
+#include "aislib/config/paths.h"
 #include "aislib/core/files.h"
 #include "aislib/core/logging.h"
 #include "aislib/eval/lafan1.h"
@@ -61,7 +62,8 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
   config::Diagnostics diag;
   auto root = doc.root(diag);
   auto ex = root.section("experiment");
-  spec.name = ex.string("name", fs::path(path).stem().string());
+  // name, scale and variant names become folders under --runs-dir and --results-dir.
+  spec.name = config::path_component(ex, "name", fs::path(path).stem().string());
   std::vector<std::string> seeds = ex.strings("seeds", {"0"});
   spec.seeds.clear();
   for (const auto& s : seeds) {
@@ -75,6 +77,9 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
   std::vector<std::string> scale_names = scales.keys();
   spec.scale = ex.string("scale", scale_names.empty() ? "default" : scale_names.front());
   if (!scale_override.empty()) spec.scale = scale_override;
+  if (const auto problem = config::path_component_problem(spec.scale); !problem.empty()) {
+    ex.report("scale", problem);
+  }
   std::vector<std::string> scale_overrides;
   for (const auto& name : scale_names) {
     auto list = scales.strings(name, {});
@@ -87,7 +92,12 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
   }
   scales.finish();
   auto variants = ex.section("variants");
-  for (const auto& name : variants.keys()) spec.variants.push_back({name, variants.strings(name, {})});
+  for (const auto& name : variants.keys()) {
+    spec.variants.push_back({name, variants.strings(name, {})});
+    if (const auto problem = config::path_component_problem(name); !problem.empty()) {
+      variants.report(name, "variant name " + problem);
+    }
+  }
   variants.finish();
   if (spec.variants.empty()) spec.variants.push_back({"default", {}});
   spec.baselines = ex.strings("baselines", {});
@@ -166,7 +176,8 @@ SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema
 eval::Predictor checkpoint_predictor(const std::string& path) {
   auto ck = std::make_shared<models::Checkpoint>(models::load_checkpoint(path));
   ck->model->eval();
-  return [ck](const rig::MaskedBatch& batch, const rig::RigSchema&) {
+  return [ck, path](const rig::MaskedBatch& batch, const rig::RigSchema&) {
+    models::require_pose_dim(*ck, path, batch.s0.size(-1) - 1);
     torch::NoGradGuard no_grad;
     return ck->model->forward(batch).p_pred;
   };
@@ -277,7 +288,15 @@ ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOpti
     // 2. Evaluate (cached in the run directory).
     const std::string eval_path = dir + "/eval.json";
     nlohmann::json ev;
-    if (fs::exists(eval_path)) ev = nlohmann::json::parse(core::read_text_file(eval_path));
+    if (fs::exists(eval_path)) {
+      try {
+        ev = nlohmann::json::parse(core::read_text_file(eval_path));
+      } catch (const nlohmann::json::exception& e) {
+        // A cache: a damaged one is recomputed (and rewritten atomically), never trusted.
+        core::log_warn("{} is corrupt ({}); evaluating again", eval_path, e.what());
+        ev = nlohmann::json();
+      }
+    }
     const auto& sets = sets_for(cfg, *data);
     bool changed = false;
     eval::Predictor predictor;

@@ -16,6 +16,11 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
                           int64_t window) {
   if (clips.empty()) throw core::DataError("no clips to train on");
   for (const auto& c : clips) {
+    if (c.num_frames() < 2) {
+      throw core::DataError("clip '" + c.name + "'" + (c.source.empty() ? "" : " (" + c.source + ")") + " has " +
+                            std::to_string(c.num_frames()) + (c.num_frames() == 1 ? " frame" : " frames") +
+                            ": shorter than the shortest window (2 frames, a keypose at each end)");
+    }
     if (!(c.schema == clips[0].schema)) {
       throw core::DataError("clip '" + c.name + "' has another rig than '" + clips[0].name +
                             "': " + c.schema.difference(clips[0].schema));

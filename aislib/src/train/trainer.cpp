@@ -16,6 +16,7 @@
 
 #include "aislib/core/error.h"
 #include "aislib/core/files.h"
+#include "aislib/core/lock.h"
 #include "aislib/core/logging.h"
 #include "aislib/core/progress.h"
 #include "aislib/data/dataset.h"
@@ -149,6 +150,19 @@ TrainingState load_state(const std::string& path, torch::optim::Optimizer& optim
   return st;
 }
 
+/// Resuming from a state.pt that is not the one its model.ckpt was saved with would continue
+/// from the wrong optimizer state: refuse, naming the file.
+void verify_state_checksum(const std::string& checkpoint_dir) {
+  const auto header = models::read_checkpoint_header(checkpoint_dir + "/model.ckpt");
+  const auto& meta = header.value("metadata", nlohmann::json());
+  if (!meta.is_object() || !meta.contains("state_fnv1a64")) return;  // saved before checksums
+  const std::string path = checkpoint_dir + "/state.pt";
+  const std::string bytes = core::read_text_file(path);
+  if (fmt::format("{:016x}", models::fnv1a64(bytes.data(), bytes.size())) != meta["state_fnv1a64"]) {
+    throw models::CheckpointError("training state " + path + ": checksum mismatch: the file is corrupt");
+  }
+}
+
 void append_jsonl(const std::string& path, const nlohmann::json& record) {
   std::ofstream out(path, std::ios::app);
   out << record.dump() << "\n";
@@ -267,6 +281,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   if (options.run_dir.empty()) throw std::invalid_argument("TrainerOptions::run_dir is empty");
   const std::string dir = options.run_dir;
   fs::create_directories(dir + "/checkpoints");
+  const core::RunLock run_lock(dir);  // a second process on this run directory refuses
   if (tc.threads > 0) torch::set_num_threads(static_cast<int>(tc.threads));
 
   torch::manual_seed(tc.seed);
@@ -278,12 +293,15 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   auto optimizer = make_optimizer(tc.optim, *model, *loss);
 
   TrainingState st;
+  std::string result_last;  // the last good checkpoint, for a NaN report after a resume
   const std::string last_link = dir + "/last";
   const std::string metrics_path = dir + "/metrics.jsonl";
   if (options.resume && fs::exists(last_link)) {
     const std::string last = (fs::path(dir) / fs::read_symlink(last_link)).string();
     models::load_weights(last + "/model.ckpt", *model);
+    verify_state_checksum(last);
     st = load_state(last + "/state.pt", *optimizer, *loss);
+    result_last = last;
     truncate_jsonl(metrics_path, st.step);
     core::log_info("resuming {} from step {}", dir, st.step);
   } else {
@@ -299,6 +317,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   result.step = st.step;
   result.best_val_stl1 = st.best_val;
   result.best_checkpoint = dir + "/best.ckpt";
+  result.last_checkpoint = result_last;
   if (fs::exists(dir + "/done")) {
     result.finished = true;
     result.last_checkpoint = last_link;
@@ -311,10 +330,21 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
     const std::string rel = step_dir_name(st.step);
     const std::string path = dir + "/" + rel;
     fs::create_directories(path);
-    nlohmann::json metadata = {{"step", st.step}, {"run", config.name}, {"reason", why}};
-    models::save_checkpoint(path + "/model.ckpt", *model, config.model, data.schema, &data.normalizer, metadata);
-    core::write_file_atomic(path + "/state.pt", save_state_bytes(*optimizer, *loss, st));
-    core::fsync_path(path);
+    // state.pt (torch's archive) has no checksum of its own: model.ckpt carries one for it.
+    const std::string state = save_state_bytes(*optimizer, *loss, st);
+    nlohmann::json metadata = {{"step", st.step}, {"run", config.name}, {"reason", why},
+                               {"state_fnv1a64", fmt::format("{:016x}", models::fnv1a64(state.data(), state.size()))}};
+    try {
+      models::save_checkpoint(path + "/model.ckpt", *model, config.model, data.schema, &data.normalizer, metadata);
+      core::write_file_atomic(path + "/state.pt", state);
+      core::fsync_path(path);
+    } catch (...) {
+      // A full disk: drop the half-written step (never the one `last` points at) and keep the
+      // previous checkpoint as the last good one.
+      std::error_code ec;
+      if (!fs::is_symlink(last_link) || fs::read_symlink(last_link).string() != rel) fs::remove_all(path, ec);
+      throw;
+    }
     // The previous checkpoint is removed only once `last` points at the new one.
     std::string previous;
     if (fs::is_symlink(last_link)) previous = fs::read_symlink(last_link).string();

@@ -48,8 +48,19 @@ void save_checkpoint(const std::string& path, const ModelImpl& model,
                      const rig::Normalizer* normalizer = nullptr,
                      const nlohmann::json& metadata = nullptr);
 
-/// Rebuilds the model from the file alone.
+/// Rebuilds the model from the file alone. Never executes code from the file: the header is JSON,
+/// the weights raw little-endian data. Rejected with CheckpointError naming the file: a bad
+/// checksum, a truncated file, a stored config that does not validate or describes a model larger
+/// than the file's tensor data, and tensors that disagree with the model the config builds
+/// (missing, extra, other shape or dtype).
 Checkpoint load_checkpoint(const std::string& path);
+/// As load_checkpoint, from the bytes of a file; `source` names it in errors.
+Checkpoint load_checkpoint_bytes(std::string bytes, const std::string& source);
+
+/// Throws core::DataError when data of pose dimension `data_dim` cannot go through the checkpoint's
+/// model: "dimension mismatch: <what> has D = 9 but checkpoint <source> was trained on D = 12".
+void require_pose_dim(const Checkpoint& checkpoint, const std::string& source, int64_t data_dim,
+                      const std::string& what = "the data");
 
 /// Loads the weights into an existing model. Fails (CheckpointError) on the first parameter, in
 /// the model's order, that is missing or has another shape or dtype, naming it and both shapes;

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Runs the C++ tests of the Debug ASan+UBSan build (build-asan/, from `scripts/build.sh asan`).
+# Every test runs except the slow end-to-end ones below, which repeat code paths other tests cover
+# and would take most of CI's time limit under ASan (docs/security.md). Extra arguments go to
+# Catch2 (e.g. "[bvh]").
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+bin="$here/build-asan/tests/aislib_tests"
+[ -x "$bin" ] || { echo "error: $bin is missing; run scripts/build.sh asan first" >&2; exit 1; }
+export OPENBLAS_NUM_THREADS=1 AISLIB_LOG="${AISLIB_LOG:-warn}"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1}"
+export LSAN_OPTIONS="suppressions=$here/tests/sanitizers/lsan.supp:print_suppressions=0"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+slow=(
+  "SIGKILL mid-run then --resume gives the weights of an uninterrupted run"
+  "BVH read -> write -> read round trip for every .bvh under the data folder"
+)
+if [ "$#" -gt 0 ]; then
+  exec "$bin" "$@"
+fi
+# Catch2 v2 ORs separate exclusions, so the tests to run go through a file of names instead.
+list="$here/build-asan/asan_tests.txt"
+"$bin" --list-test-names-only | sed '/^$/d' | grep -vxF -f <(printf '%s\n' "${slow[@]}") >"$list"
+start=$(date +%s)
+"$bin" -f "$list"
+echo "ASan+UBSan tests: $(wc -l <"$list") test cases in $(( $(date +%s) - start )) s"
