@@ -8,7 +8,8 @@ export CCACHE_BASEDIR="$here"
 jobs="${AISLIB_BUILD_JOBS:-$(nproc)}"
 case "$preset" in
   release) dir="$here/build"; flags=(-DCMAKE_BUILD_TYPE=Release -DAISLIB_BUILD_PYTHON=ON) ;;
-  asan) dir="$here/build-asan"; flags=(-DCMAKE_BUILD_TYPE=Debug -DAISLIB_SANITIZE=ON -DAISLIB_BUILD_PYTHON=OFF) ;;
+  asan) dir="$here/build-asan"; flags=(-DCMAKE_BUILD_TYPE=Debug -DAISLIB_SANITIZE=ON -DAISLIB_BUILD_PYTHON=OFF -DAISLIB_PCH=ON)
+        export CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime ;;
   *) echo "unknown preset '$preset' (known: release, asan)" >&2; exit 2 ;;
 esac
 cmake -S "$here" -B "$dir" -DPython_EXECUTABLE=/usr/bin/python3 "${flags[@]}" >/dev/null

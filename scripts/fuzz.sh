@@ -22,17 +22,20 @@ export CCACHE_BASEDIR="$here" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 jobs="${AISLIB_BUILD_JOBS:-2}"
 
 # 1. The release library (uninstrumented rest of aislib) and the instrumented fuzz target.
+#    AISLIB_FUZZ_NO_BUILD=1 skips this (to run several targets at once from one build).
+fuzz="$here/build-fuzz"
+if [ -z "${AISLIB_FUZZ_NO_BUILD:-}" ]; then
 if [ ! -f "$here/build/CMakeCache.txt" ]; then
   cmake -S "$here" -B "$here/build" -DPython_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release >/dev/null
 fi
 cmake --build "$here/build" -j "$jobs" --target aislib >/dev/null
-fuzz="$here/build-fuzz"
 if [ ! -f "$fuzz/CMakeCache.txt" ]; then
   cmake -S "$here" -B "$fuzz" -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=Debug \
     -DAISLIB_BUILD_FUZZ=ON -DPython_EXECUTABLE=/usr/bin/python3 \
     -DAISLIB_FUZZ_BASE_LIB="$here/build/aislib/libaislib.a" >/dev/null
 fi
 cmake --build "$fuzz" -j "$jobs" --target "fuzz_$target" >/dev/null
+fi
 bin="$fuzz/tests/fuzz/fuzz_$target"
 
 # 2. Seeds: small, valid files of every flavour the shared data holds.

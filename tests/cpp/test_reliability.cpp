@@ -452,7 +452,7 @@ TEST_CASE("bad numeric input: each case has its own clear error", "[reliability]
                    core::ErrorClass::kParse) == "n.bvh:15: frame 1: non-finite value 'nan'");
     CHECK(error_of([] { io::parse_bvh(edit(kBvh, "OFFSET 0 1 0", "OFFSET 0 inf 0"), "n.bvh"); },
                    core::ErrorClass::kParse) ==
-          "n.bvh:9: non-finite value 'inf' in OFFSET of the End Site of joint 'Hips'");
+          "n.bvh:8: non-finite value 'inf' in OFFSET of the End Site of joint 'Hips'");
     CHECK(error_of([] { io::parse_bvh(edit(kBvh, "4 5\n", "4 1e999\n"), "n.bvh"); },
                    core::ErrorClass::kParse) == "n.bvh:14: frame 0: non-finite value '1e999'");
   }
@@ -463,7 +463,8 @@ TEST_CASE("bad numeric input: each case has its own clear error", "[reliability]
         "\"CONSTANT\", \"keyframes\": [{\"frame\": 1, \"value\": 1e999, \"interpolation\": "
         "\"LINEAR\", \"handle_left\": [0, 0], \"handle_right\": [2, 0]}]}]}";
     CHECK(error_of([&] { io::parse_curves(text, "c.keys.json"); }, core::ErrorClass::kParse) ==
-          "c.keys.json:0: fcurves[0].keyframes[0].value: expected a finite number, got inf");
+          "c.keys.json:1: fcurves[0].keyframes[0].value: expected a finite number, got 1e999 "
+          "(overflow)");
     CHECK_THAT(error_of([&] { io::parse_curves(edit(text, "1e999", "NaN"), "c.keys.json"); },
                         core::ErrorClass::kParse),
                Catch::StartsWith("c.keys.json:"));

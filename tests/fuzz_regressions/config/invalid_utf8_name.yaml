@@ -1,0 +1,2 @@
+name: "café"
+data: {window: 32}
