@@ -11,8 +11,10 @@ fi
 (cd "$here/build" && ctest --output-on-failure -j "$(nproc)")
 # The Debug ASan+UBSan configuration (build-asan/) runs the C++ tests as well, all but a few slow
 # end-to-end tests (scripts/test_asan.sh lists them; docs/security.md says why).
-"$here/scripts/build.sh" asan
-"$here/scripts/test_asan.sh"
+if [ -z "${AISLIB_SKIP_ASAN:-}" ]; then
+  "$here/scripts/build.sh" asan
+  "$here/scripts/test_asan.sh"
+fi
 if compgen -G "$here/tests/python/test_*.py" >/dev/null; then
   PYTHONPATH="$here/build/python${PYTHONPATH:+:$PYTHONPATH}" /usr/bin/python3 -m pytest -q "$here/tests/python"
 fi

@@ -150,15 +150,18 @@ TrainingState load_state(const std::string& path, torch::optim::Optimizer& optim
   return st;
 }
 
-/// Resuming from a state.pt that is not the one its model.ckpt was saved with would continue
+std::string state_checksum(const std::string& bytes) {
+  return fmt::format("{:016x}\n", models::fnv1a64(bytes.data(), bytes.size()));
+}
+
+/// state.pt (torch's archive) has no checksum of its own: state.pt.fnv1a64 beside it holds one.
+/// (Not inside model.ckpt: state.pt's bytes are not reproducible between a resumed and an
+/// uninterrupted run, and model.ckpt's must be.) Resuming from a damaged state would continue
 /// from the wrong optimizer state: refuse, naming the file.
 void verify_state_checksum(const std::string& checkpoint_dir) {
-  const auto header = models::read_checkpoint_header(checkpoint_dir + "/model.ckpt");
-  const auto& meta = header.value("metadata", nlohmann::json());
-  if (!meta.is_object() || !meta.contains("state_fnv1a64")) return;  // saved before checksums
   const std::string path = checkpoint_dir + "/state.pt";
-  const std::string bytes = core::read_text_file(path);
-  if (fmt::format("{:016x}", models::fnv1a64(bytes.data(), bytes.size())) != meta["state_fnv1a64"]) {
+  if (!fs::exists(path + ".fnv1a64")) return;  // saved before checksums
+  if (state_checksum(core::read_text_file(path)) != core::read_text_file(path + ".fnv1a64")) {
     throw models::CheckpointError("training state " + path + ": checksum mismatch: the file is corrupt");
   }
 }
@@ -330,13 +333,12 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
     const std::string rel = step_dir_name(st.step);
     const std::string path = dir + "/" + rel;
     fs::create_directories(path);
-    // state.pt (torch's archive) has no checksum of its own: model.ckpt carries one for it.
     const std::string state = save_state_bytes(*optimizer, *loss, st);
-    nlohmann::json metadata = {{"step", st.step}, {"run", config.name}, {"reason", why},
-                               {"state_fnv1a64", fmt::format("{:016x}", models::fnv1a64(state.data(), state.size()))}};
+    nlohmann::json metadata = {{"step", st.step}, {"run", config.name}, {"reason", why}};
     try {
       models::save_checkpoint(path + "/model.ckpt", *model, config.model, data.schema, &data.normalizer, metadata);
       core::write_file_atomic(path + "/state.pt", state);
+      core::write_file_atomic(path + "/state.pt.fnv1a64", state_checksum(state));
       core::fsync_path(path);
     } catch (...) {
       // A full disk: drop the half-written step (never the one `last` points at) and keep the
