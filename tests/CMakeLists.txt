@@ -13,6 +13,3 @@ if(TARGET ais)
 endif()
 catch_discover_tests(aislib_tests
   PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1;AISLIB_LOG=warn")
-if(AISLIB_PCH)
-  target_precompile_headers(aislib_tests PRIVATE <torch/torch.h>)
-endif()
