@@ -9,8 +9,7 @@ option(AISLIB_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(AISLIB_BUILD_FUZZ "Build only the libFuzzer targets (clang; see tests/fuzz, scripts/fuzz.sh)" OFF)
 # <torch/torch.h> costs ~17 s per translation unit; a precompiled header makes the full rebuild
 # that a sanitizer configuration needs affordable in CI (scripts/build.sh asan turns it on).
-option(AISLIB_PCH "Precompile <torch/torch.h> for the library and the tool (not the tests: glog's
-  # stl_logging operator<< would then meet Catch's stringification of vectors)" OFF)
+option(AISLIB_PCH "Precompile <torch/torch.h> for the library and the tool (not the tests)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
