@@ -16,6 +16,7 @@
 
 #include "aislib/core/error.h"
 #include "aislib/core/files.h"
+#include "aislib/core/lock.h"
 #include "aislib/core/logging.h"
 #include "aislib/core/progress.h"
 #include "aislib/data/dataset.h"
@@ -150,6 +151,22 @@ TrainingState load_state(const std::string& path, torch::optim::Optimizer& optim
   return st;
 }
 
+std::string state_checksum(const std::string& bytes) {
+  return fmt::format("{:016x}\n", models::fnv1a64(bytes.data(), bytes.size()));
+}
+
+/// state.pt (torch's archive) has no checksum of its own: state.pt.fnv1a64 beside it holds one.
+/// (Not inside model.ckpt: state.pt's bytes are not reproducible between a resumed and an
+/// uninterrupted run, and model.ckpt's must be.) Resuming from a damaged state would continue
+/// from the wrong optimizer state: refuse, naming the file.
+void verify_state_checksum(const std::string& checkpoint_dir) {
+  const std::string path = checkpoint_dir + "/state.pt";
+  if (!fs::exists(path + ".fnv1a64")) return;  // saved before checksums
+  if (state_checksum(core::read_text_file(path)) != core::read_text_file(path + ".fnv1a64")) {
+    throw models::CheckpointError("training state " + path + ": checksum mismatch: the file is corrupt");
+  }
+}
+
 void append_jsonl(const std::string& path, const nlohmann::json& record) {
   std::ofstream out(path, std::ios::app);
   out << record.dump() << "\n";
@@ -268,6 +285,11 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   if (options.run_dir.empty()) throw std::invalid_argument("TrainerOptions::run_dir is empty");
   const std::string dir = options.run_dir;
   fs::create_directories(dir + "/checkpoints");
+  // A second process on this run directory refuses; data-parallel ranks share rank 0's lock.
+  ProcessGroup* group = current_process_group();
+  const bool writer = group == nullptr || group->is_writer();
+  std::optional<core::RunLock> run_lock;
+  if (writer) run_lock.emplace(dir);
   if (tc.threads > 0) torch::set_num_threads(static_cast<int>(tc.threads));
 
   torch::manual_seed(tc.seed);
@@ -278,17 +300,18 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   train::PoseLoss loss(loss_options);
   auto optimizer = make_optimizer(tc.optim, *model, *loss);
   // Data-parallel (distributed.h): every rank starts from rank 0's weights; only rank 0 writes.
-  ProcessGroup* group = current_process_group();
-  const bool writer = group == nullptr || group->is_writer();
   if (group != nullptr) group->broadcast(model->parameters());
 
   TrainingState st;
+  std::string result_last;  // the last good checkpoint, for a NaN report after a resume
   const std::string last_link = dir + "/last";
   const std::string metrics_path = dir + "/metrics.jsonl";
   if (options.resume && fs::exists(last_link)) {
     const std::string last = (fs::path(dir) / fs::read_symlink(last_link)).string();
     models::load_weights(last + "/model.ckpt", *model);
+    verify_state_checksum(last);
     st = load_state(last + "/state.pt", *optimizer, *loss);
+    result_last = last;
     if (writer) truncate_jsonl(metrics_path, st.step);
     core::log_info("resuming {} from step {}", dir, st.step);
   } else {
@@ -304,6 +327,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   result.step = st.step;
   result.best_val_stl1 = st.best_val;
   result.best_checkpoint = dir + "/best.ckpt";
+  result.last_checkpoint = result_last;
   if (fs::exists(dir + "/done")) {
     result.finished = true;
     result.last_checkpoint = last_link;
@@ -317,10 +341,20 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
     const std::string rel = step_dir_name(st.step);
     const std::string path = dir + "/" + rel;
     fs::create_directories(path);
+    const std::string state = save_state_bytes(*optimizer, *loss, st);
     nlohmann::json metadata = {{"step", st.step}, {"run", config.name}, {"reason", why}};
-    models::save_checkpoint(path + "/model.ckpt", *model, config.model, data.schema, &data.normalizer, metadata);
-    core::write_file_atomic(path + "/state.pt", save_state_bytes(*optimizer, *loss, st));
-    core::fsync_path(path);
+    try {
+      models::save_checkpoint(path + "/model.ckpt", *model, config.model, data.schema, &data.normalizer, metadata);
+      core::write_file_atomic(path + "/state.pt", state);
+      core::write_file_atomic(path + "/state.pt.fnv1a64", state_checksum(state));
+      core::fsync_path(path);
+    } catch (...) {
+      // A full disk: drop the half-written step (never the one `last` points at) and keep the
+      // previous checkpoint as the last good one.
+      std::error_code ec;
+      if (!fs::is_symlink(last_link) || fs::read_symlink(last_link).string() != rel) fs::remove_all(path, ec);
+      throw;
+    }
     // The previous checkpoint is removed only once `last` points at the new one.
     std::string previous;
     if (fs::is_symlink(last_link)) previous = fs::read_symlink(last_link).string();
