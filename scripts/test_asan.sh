@@ -21,7 +21,7 @@ fi
 # Catch2 v2 ORs separate exclusions, so the tests to run go through a file of names instead
 # (with , [ ] * ~ " and \ escaped: unescaped, a comma splits a name even in -f files).
 list="$here/build-asan/asan_tests.txt"
-"$bin" --list-test-names-only | sed '/^$/d' | grep -vxF -f <(printf '%s\n' "${slow[@]}") |
+{ "$bin" --list-test-names-only || true; } | sed '/^$/d' | grep -vxF -f <(printf '%s\n' "${slow[@]}") |
   sed 's/[],[\\*~"]/\\&/g' >"$list"
 start=$(date +%s)
 "$bin" -f "$list"

@@ -425,7 +425,7 @@ TEST_CASE("a second process on a run directory refuses; a stale lock is taken ov
 }
 
 TEST_CASE("output paths named by a config stay under the run directory", "[reliability]") {
-  for (const std::string bad : {"../escape", "/etc/cron.d/x", "a/b", "..", ""}) {
+  for (const std::string bad : {"../escape", "/etc/cron.d/x", "a/../b", "a//b", "..", ""}) {
     INFO("name '" << bad << "'");
     const auto doc = config::Document::from_string("name: '" + bad + "'\n", "c.yaml");
     const auto message = error_of([&] { train::read_run_config(doc); }, core::ErrorClass::kConfig);
@@ -434,6 +434,10 @@ TEST_CASE("output paths named by a config stay under the run directory", "[relia
   CHECK_THAT(config::path_component_problem("../x"),
              Catch::Contains("output paths from a config stay under the run directory"));
   CHECK(config::path_component_problem("table_a-heads.v2").empty());
+  // A run name may nest plain names (the experiment runner names runs "experiment/variant/seed0").
+  CHECK(train::read_run_config(config::Document::from_string("name: table/ais/seed0\n", "c.yaml"))
+            .name == "table/ais/seed0");
+  CHECK_THAT(config::path_component_problem("a/b"), Catch::Contains("is not a plain name"));
 
   const auto dir = temp_dir("paths");
   std::ofstream(dir + "/e.yaml") << "experiment:\n  name: ../../outside\n"

@@ -22,11 +22,29 @@ std::string path_component_problem(const std::string& name) {
   return "";
 }
 
-std::string path_component(Section& section, const std::string& key, const std::string& fallback) {
+std::string relative_path_problem(const std::string& path) {
+  if (path.empty()) return path_component_problem(path);
+  std::string::size_type begin = 0;
+  while (true) {
+    const auto end = path.find('/', begin);
+    const std::string part = path.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
+    if (part.empty() || part == "." || part == ".." || part.find('\\') != std::string::npos) {
+      return "'" + path +
+             "' is not a relative path of plain names: output paths from a config stay under the run "
+             "directory (no '..', empty parts or absolute paths; give other places on the command line)";
+    }
+    if (auto problem = path_component_problem(part); !problem.empty()) return problem;
+    if (end == std::string::npos) return "";
+    begin = end + 1;
+  }
+}
+
+std::string path_component(Section& section, const std::string& key, const std::string& fallback,
+                           bool nested) {
   const bool present = section.has(key);
   const std::string value = section.string(key, fallback);
   if (!present) return value;
-  const std::string problem = path_component_problem(value);
+  const std::string problem = nested ? relative_path_problem(value) : path_component_problem(value);
   if (problem.empty()) return value;
   section.report(key, problem);
   return fallback;

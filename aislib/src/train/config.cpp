@@ -167,7 +167,7 @@ RunConfig read_run_config(const config::Document& doc, const std::vector<std::st
   config::Diagnostics diag;
   Section root = doc.root(diag);
   RunConfig c;
-  c.name = config::path_component(root, "name", c.name);  // the default run directory is runs/<name>
+  c.name = config::path_component(root, "name", c.name, /*nested=*/true);  // the default run directory is runs/<name>
   for (const auto& key : allow) root.allow(key);
   root.allow("defaults");
   c.data = read_data(root.section("data"));

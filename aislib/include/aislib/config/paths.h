@@ -16,8 +16,14 @@ namespace aislib::config {
 /// longer than 255 bytes.
 std::string path_component_problem(const std::string& name);
 
-/// Section::string for a value that becomes one output folder or file name: anything but a plain
-/// name is recorded as an issue on `key` (and `fallback` returned).
-std::string path_component(Section& section, const std::string& key, const std::string& fallback);
+/// Why `path` cannot be a relative output path ("" if it can): '/'-separated parts, each a plain
+/// name by path_component_problem (so no leading '/', no '..', no empty part).
+std::string relative_path_problem(const std::string& path);
+
+/// Section::string for a value that becomes one output folder or file name (or, with `nested`, a
+/// relative path of such names, like the experiment runner's "experiment/variant/seed0"): anything
+/// else is recorded as an issue on `key` (and `fallback` returned).
+std::string path_component(Section& section, const std::string& key, const std::string& fallback,
+                           bool nested = false);
 
 }  // namespace aislib::config
