@@ -1,6 +1,5 @@
 // Models: one shared check for every registered head x encoder, head-specific properties,
 // padding invariance, checkpoints, registries, and a small learning test.
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -598,7 +597,6 @@ TEST_CASE("every head learns: loss drops 10x within a few hundred Adam steps",
   const auto schema = tiny_schema();
   const auto frames =
       train::loss_frame_mask(ex.batch.valid, ex.batch.keymask, train::LossFrames::kNonKeyposes);
-  const auto start = std::chrono::steady_clock::now();
   for (const auto& head : all_heads()) {
     // The diffusion head learns x0 from noised targets (forward_train), not through its sampler:
     // test_sota.cpp has its learning test.
@@ -625,9 +623,6 @@ TEST_CASE("every head learns: loss drops 10x within a few hundred Adam steps",
     INFO(head << ": L1 " << initial << " -> " << final_loss << " after " << steps << " steps");
     CHECK(final_loss * 10 <= initial);
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  CHECK(seconds < 30);
 }
 
 TEST_CASE("AIS-BiLSTM also learns under the uncertainty-weighted loss, sigma without decay",

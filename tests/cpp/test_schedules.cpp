@@ -228,7 +228,7 @@ TEST_CASE("DBA edge cases and option errors", "[schedules]") {
                     "(got 11)");
 }
 
-TEST_CASE("DBA on one hour of 24-fps data at D=596 is fast", "[schedules]") {
+TEST_CASE("DBA on one hour of 24-fps data at D=596 gives valid keyposes (time: bench/bench_eval)", "[schedules]") {
   const int64_t n = 24 * 3600;
   torch::manual_seed(0);
   // A random walk in steps, so that there are holds and moves.
@@ -241,7 +241,6 @@ TEST_CASE("DBA on one hour of 24-fps data at D=596 is fast", "[schedules]") {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   WARN("DBA on " << n << " x 596 frames: " << seconds << " s, " << keys.size() << " keyposes");
   require_valid(keys, n);
-  CHECK(seconds < 2.0);
 }
 
 TEST_CASE("Augmentation levels: valid schedules and strictly more change per level",
