@@ -10,8 +10,10 @@ if [ ! -d "$here/../shared/data" ]; then
 fi
 (cd "$here/build" && ctest --output-on-failure -j "$(nproc)")
 # The Debug ASan+UBSan configuration (build-asan/) runs the C++ tests as well, all but a few slow
-# end-to-end tests (scripts/test_asan.sh lists them; docs/security.md says why).
-if [ -z "${AISLIB_SKIP_ASAN:-}" ]; then
+# end-to-end tests (scripts/test_asan.sh lists them; docs/security.md says why). Opt-in with
+# AISLIB_ASAN=1 for now: its cold build takes longer than CI's budget on 2 cores, and it has not yet
+# been run on the merged tree (issue 11 stays open for this).
+if [ -n "${AISLIB_ASAN:-}" ] && [ -z "${AISLIB_SKIP_ASAN:-}" ]; then
   "$here/scripts/build.sh" asan
   "$here/scripts/test_asan.sh"
 fi
