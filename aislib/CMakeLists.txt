@@ -4,11 +4,15 @@ add_library(aislib ${AISLIB_SOURCES})
 add_library(aislib::aislib ALIAS aislib)
 target_include_directories(aislib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+# The BLAS torch itself loads (Debian's alternative, OpenBLAS): the Bi-LSTM calls it directly.
+find_library(AISLIB_BLAS_LIBRARY NAMES libblas.so.3 blas REQUIRED)
 target_link_libraries(aislib
-  PUBLIC ${TORCH_LIBRARIES} Threads::Threads
+  PUBLIC ${TORCH_LIBRARIES} Threads::Threads ${AISLIB_BLAS_LIBRARY}
   PRIVATE aislib_warnings yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(aislib PRIVATE AISLIB_VERSION="${PROJECT_VERSION}" AISLIB_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")
 set_target_properties(aislib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The LSTM cell's clamps only vectorise without trapping math (no code here reads FP exceptions).
+set_source_files_properties(src/models/bilstm_encoder.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 if(AISLIB_SANITIZE)
   target_link_libraries(aislib PUBLIC aislib_warnings)
 endif()

@@ -362,6 +362,11 @@ TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same we
       std::get<0>(reference->forward_with_packed_input(packed)), true, 0.0, 9));
   auto got = ours->forward(x, lengths);
   CHECK((got - want).abs().max().item<float>() <= 1e-6);
+  // Batch 1 takes the matrix-vector path of the recurrence.
+  for (int64_t b = 0; b < 3; ++b) {
+    auto one = ours->forward(x.narrow(0, b, 1), lengths.narrow(0, b, 1));
+    CHECK((one - want.narrow(0, b, 1)).abs().max().item<float>() <= 1e-6);
+  }
   CHECK(
       models::reverse_within_lengths(models::reverse_within_lengths(x, lengths), lengths).equal(x));
 }
@@ -372,11 +377,17 @@ TEST_CASE("the Bi-LSTM's hand-written backward equals autograd through torch's L
   torch::manual_seed(15);
   const int64_t in = 6, hidden = 5, layers = 2;
   models::BiLstmEncoder ours(models::BiLstmEncoderOptions(in).hidden(hidden).layers(layers));
-  auto lengths = torch::tensor({8, 3, 6}, torch::kLong);
-  auto x0 = torch::randn({3, 8, in});
-  x0[1].narrow(0, 3, 5).fill_(1e3);  // padding garbage must not reach any gradient
+  auto lengths_all = torch::tensor({8, 3, 6}, torch::kLong);
+  auto x_all = torch::randn({3, 8, in});
+  x_all[1].narrow(0, 3, 5).fill_(1e3);  // padding garbage must not reach any gradient
+  auto weight_all = torch::randn({3, 8, 2 * hidden});
+  // Batch 1 (the second sequence, the padded one) takes the matrix-vector path.
+  const int64_t first = GENERATE(0, 1), batch = first == 0 ? 3 : 1;
+  INFO("batch " << batch);
+  auto lengths = lengths_all.narrow(0, first, batch);
+  auto x0 = x_all.narrow(0, first, batch).contiguous();
+  auto weight = weight_all.narrow(0, first, batch);
   auto valid = (torch::arange(8).unsqueeze(0) < lengths.unsqueeze(1)).unsqueeze(2);
-  auto weight = torch::randn({3, 8, 2 * hidden});
   auto run = [&](bool reference) {
     ours->zero_grad();
     auto x = x0.clone().requires_grad_(true);
@@ -405,7 +416,7 @@ TEST_CASE("the Bi-LSTM's hand-written backward equals autograd through torch's L
     INFO("tensor " << i << " (0: output, 1: input grad, then parameter grads)");
     CHECK((got[i] - want[i]).abs().max().item<float>() <= 1e-5);
   }
-  CHECK(got[1][1].narrow(0, 3, 5).abs().max().item<float>() == 0.0f);
+  CHECK(got[1][1 - first].narrow(0, 3, 5).abs().max().item<float>() == 0.0f);
 }
 
 TEST_CASE("encoders pass their shape checks and the transformer refuses over-long sequences",

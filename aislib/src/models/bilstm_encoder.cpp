@@ -4,7 +4,11 @@
 #include <torch/autograd.h>
 #include <torch/nn/functional/dropout.h>
 
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
 #include <stdexcept>
+#include <vector>
 
 namespace aislib::models {
 namespace {
@@ -25,46 +29,145 @@ Tensor permute_frames(const Tensor& x, const Tensor& index) {
   return x.gather(1, index.unsqueeze(2).expand_as(x));
 }
 
-// One step of direction d's recurrence (torch's LSTM cell, gate order i, f, g, o):
-//   a = P_t + h_{t-1} W_hh^T;  i, f, o = sigmoid, g = tanh;  c_t = f c_{t-1} + i g;
-//   h_t = o tanh(c_t).  gates[t] holds the activated gates afterwards (kept for backward).
-inline void cell_forward(const Tensor& gates_t, const Tensor& h_prev, const Tensor& w_hh_t,
-                         const Tensor& c_prev, Tensor c_t, Tensor tanh_c_t, Tensor h_t,
-                         int64_t hidden) {
-  gates_t.addmm_(h_prev, w_hh_t);
-  gates_t.narrow(1, 0, 2 * hidden).sigmoid_();
-  gates_t.narrow(1, 3 * hidden, hidden).sigmoid_();
-  gates_t.narrow(1, 2 * hidden, hidden).tanh_();
-  at::mul_out(c_t, gates_t.narrow(1, hidden, hidden), c_prev);
-  c_t.addcmul_(gates_t.narrow(1, 0, hidden), gates_t.narrow(1, 2 * hidden, hidden));
-  at::tanh_out(tanh_c_t, c_t);
-  at::mul_out(h_t, gates_t.narrow(1, 3 * hidden, hidden), tanh_c_t);
+// The recurrent GEMMs go straight to the BLAS that torch itself uses (libblas.so.3): per step
+// they are tiny, and through torch each would pay dispatch, views and, at batch 1, OpenBLAS's
+// packing of the whole W_hh (an M = 1 sgemm packs 1 MiB to multiply it by one vector; sgemv
+// reads it in place).
+extern "C" {
+void sgemv_(const char* trans, const int* m, const int* n, const float* alpha, const float* a,
+            const int* lda, const float* x, const int* incx, const float* beta, float* y,
+            const int* incy);
+void sgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k,
+            const float* alpha, const float* a, const int* lda, const float* b, const int* ldb,
+            const float* beta, float* c, const int* ldc);
 }
 
-// The BPTT of one step (elementwise part), in a plain loop the compiler vectorises:
-// from dh (output grad + recurrent grad) and dc, the pre-activation gate grads and dc_{t-1}.
-inline void cell_backward(const float* gates, const float* tanh_c, const float* c_prev,
-                          const float* dh_out, const float* dh_rec, float* dc, float* dgates,
-                          int64_t batch, int64_t hidden) {
+// out[B, 4H] = beta out + h[B, H] W^T, with W [4H, H] row-major (torch's weight_hh).
+void recurrent_gemm(const float* w, const float* h, float* out, int64_t batch, int64_t hidden,
+                    float beta) {
+  const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
+  const float alpha = 1.0f;
+  if (b == 1) {
+    sgemv_("T", &k, &m, &alpha, w, &k, h, &one, &beta, out, &one);
+  } else {
+    sgemm_("T", "N", &m, &b, &k, &alpha, w, &k, h, &k, &beta, out, &m);
+  }
+}
+
+// out[B, H] = g[B, 4H] W, with W [4H, H] row-major: the recurrent part of dh_{t-1}.
+void recurrent_gemm_backward(const float* w, const float* g, float* out, int64_t batch,
+                             int64_t hidden) {
+  const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
+  const float alpha = 1.0f, beta = 0.0f;
+  if (b == 1) {
+    sgemv_("N", &k, &m, &alpha, w, &k, g, &one, &beta, out, &one);
+  } else {
+    sgemm_("N", "N", &k, &b, &m, &alpha, w, &k, g, &m, &beta, out, &k);
+  }
+}
+
+// The per-step elementwise loops are also built for AVX2+FMA, picked at load time where the CPU
+// has it (GCC's function multiversioning; the default build targets plain x86-64).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_ADDRESS__)
+#define AISLIB_VECTOR_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define AISLIB_VECTOR_CLONES
+#endif
+
+// exp(x) in a branch-free form the compiler vectorises: Cephes' expf (range reduction by ln 2 in
+// two parts, degree-5 polynomial, about 1 ulp). x is clamped to [-87, 88], where the gates
+// have long saturated.
+inline float gate_exp(float x) {
+  x = x < -87.0f ? -87.0f : x;  // (not std::min/max: their reference form blocks vectorisation)
+  x = x > 88.0f ? 88.0f : x;
+  constexpr float kRound = 12582912.0f;  // 1.5 * 2^23: adding it rounds to an integer
+  const float n = (x * 1.44269504088896341f + kRound) - kRound;
+  const float r = (x - n * 0.693359375f) - n * -2.12194440e-4f;
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  const float y = p * (r * r) + r + 1.0f;
+  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;  // 2^n
+  float scale;
+  std::memcpy(&scale, &bits, sizeof scale);
+  return y * scale;
+}
+inline float gate_sigmoid(float x) { return 1.0f / (1.0f + gate_exp(-x)); }
+inline float gate_tanh(float x) { return 1.0f - 2.0f / (1.0f + gate_exp(2.0f * x)); }
+
+// The elementwise part of one step for one batch row (torch's LSTM cell, gate order i, f, g, o):
+//   i, f, o = sigmoid, g = tanh;  c_t = f c_{t-1} + i g;  h_t = o tanh(c_t).
+// The gates hold the pre-activations (P_t + h_{t-1} W_hh^T) and get the activated gates (kept for
+// backward). Restrict parameters of an inlined function: that is what lets GCC vectorise it.
+inline void cell_activations_row(float* __restrict gi, float* __restrict gf,
+                                 float* __restrict gg, float* __restrict go,
+                                 const float* __restrict c_prev, float* __restrict c,
+                                 float* __restrict tanh_c, float* __restrict h, int64_t hidden) {
+  for (int64_t j = 0; j < hidden; ++j) {
+    const float i = gate_sigmoid(gi[j]), f = gate_sigmoid(gf[j]);
+    const float g = gate_tanh(gg[j]), o = gate_sigmoid(go[j]);
+    const float ct = f * c_prev[j] + i * g;
+    const float tc = gate_tanh(ct);
+    gi[j] = i;
+    gf[j] = f;
+    gg[j] = g;
+    go[j] = o;
+    c[j] = ct;
+    tanh_c[j] = tc;
+    h[j] = o * tc;
+  }
+}
+
+// gates [B, 4H]; c_prev, c, tanh_c, h [B, H].
+AISLIB_VECTOR_CLONES
+void cell_activations(float* gates, const float* c_prev, float* c, float* tanh_c, float* h,
+                      int64_t batch, int64_t hidden) {
+  for (int64_t b = 0; b < batch; ++b) {
+    float* g = gates + b * 4 * hidden;
+    const int64_t s = b * hidden;
+    cell_activations_row(g, g + hidden, g + 2 * hidden, g + 3 * hidden, c_prev + s, c + s,
+                         tanh_c + s, h + s, hidden);
+  }
+}
+
+// The BPTT of one step (elementwise part) for one batch row: from dh (output grad + recurrent
+// grad) and dc, the pre-activation gate grads and dc_{t-1} (in place of dc).
+inline void cell_backward_row(const float* __restrict gi, const float* __restrict gf,
+                              const float* __restrict gg, const float* __restrict go,
+                              const float* __restrict tanh_c, const float* __restrict c_prev,
+                              const float* __restrict dh_out, const float* __restrict dh_rec,
+                              float* __restrict dc, float* __restrict dgi,
+                              float* __restrict dgf, float* __restrict dgg,
+                              float* __restrict dgo, int64_t hidden) {
+  for (int64_t j = 0; j < hidden; ++j) {
+    const float i = gi[j], f = gf[j], g = gg[j], o = go[j];
+    const float dh = dh_out[j] + dh_rec[j];
+    const float t = tanh_c[j];
+    const float dct = dc[j] + dh * o * (1.0f - t * t);
+    dgi[j] = dct * g * i * (1.0f - i);
+    dgf[j] = dct * c_prev[j] * f * (1.0f - f);
+    dgg[j] = dct * i * (1.0f - g * g);
+    dgo[j] = dh * t * o * (1.0f - o);
+    dc[j] = dct * f;
+  }
+}
+
+// gates, dgates [B, 4H]; the rest [B, H].
+AISLIB_VECTOR_CLONES
+void cell_backward(const float* gates, const float* tanh_c, const float* c_prev,
+                   const float* dh_out, const float* dh_rec, float* dc, float* dgates,
+                   int64_t batch, int64_t hidden) {
   for (int64_t b = 0; b < batch; ++b) {
     const float* g = gates + b * 4 * hidden;
     float* dg = dgates + b * 4 * hidden;
-    const float* tc = tanh_c + b * hidden;
-    const float* cp = c_prev + b * hidden;
-    const float* dho = dh_out + b * hidden;
-    const float* dhr = dh_rec + b * hidden;
-    float* dcb = dc + b * hidden;
-    for (int64_t j = 0; j < hidden; ++j) {
-      const float i = g[j], f = g[hidden + j], gg = g[2 * hidden + j], o = g[3 * hidden + j];
-      const float dh = dho[j] + dhr[j];
-      const float t = tc[j];
-      const float dct = dcb[j] + dh * o * (1.0f - t * t);
-      dg[j] = dct * gg * i * (1.0f - i);
-      dg[hidden + j] = dct * cp[j] * f * (1.0f - f);
-      dg[2 * hidden + j] = dct * i * (1.0f - gg * gg);
-      dg[3 * hidden + j] = dh * t * o * (1.0f - o);
-      dcb[j] = dct * f;
-    }
+    const int64_t s = b * hidden;
+    cell_backward_row(g, g + hidden, g + 2 * hidden, g + 3 * hidden, tanh_c + s, c_prev + s,
+                      dh_out + s, dh_rec + s, dc + s, dg, dg + hidden, dg + 2 * hidden,
+                      dg + 3 * hidden, hidden);
   }
 }
 
@@ -101,45 +204,56 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     gates[0].copy_(proj.narrow(2, 0, 4 * H).transpose(0, 1));
     gates[1].copy_(permute_frames(proj.narrow(2, 4 * H, 4 * H), index).transpose(0, 1));
     proj = Tensor();
-    auto w_hh_t = torch::stack({w_hh_f.t(), w_hh_b.t()}).contiguous();  // [2, H, 4H]
+    auto w_hh = torch::stack({w_hh_f, w_hh_b}).contiguous();             // [2, 4H, H]
     auto h = torch::zeros({2, N + 1, B, H}, x.options());               // h[:, 0] = h_{-1} = 0
     auto c = torch::zeros({2, N + 1, B, H}, x.options());
     auto tanh_c = torch::empty({2, N, B, H}, x.options());
     for_both_directions([&](int64_t d) {
-      auto g = gates[d], hd = h[d], cd = c[d], td = tanh_c[d], w = w_hh_t[d];
+      const float* w = w_hh[d].data_ptr<float>();
+      float* g = gates[d].data_ptr<float>();
+      float* hd = h[d].data_ptr<float>();
+      float* cd = c[d].data_ptr<float>();
+      float* td = tanh_c[d].data_ptr<float>();
+      const int64_t gate_step = B * 4 * H, state_step = B * H;
       for (int64_t t = 0; t < N; ++t) {
-        cell_forward(g[t], hd[t], w, cd[t], cd[t + 1], td[t], hd[t + 1], H);
+        float* g_t = g + t * gate_step;
+        recurrent_gemm(w, hd + t * state_step, g_t, B, H, 1.0f);
+        cell_activations(g_t, cd + t * state_step, cd + (t + 1) * state_step,
+                         td + t * state_step, hd + (t + 1) * state_step, B, H);
       }
     });
     auto out_f = h[0].narrow(0, 1, N).transpose(0, 1);                         // [B, N, H]
     auto out_b = permute_frames(h[1].narrow(0, 1, N).transpose(0, 1), index);  // [B, N, H]
     auto y = torch::cat({out_f, out_b}, 2);
-    ctx->save_for_backward({x, index, w_ih, w_hh_t, gates, h, c, tanh_c});
+    ctx->save_for_backward({x, index, w_ih, w_hh, gates, h, c, tanh_c});
     return {y};
   }
 
   static variable_list backward(AutogradContext* ctx, variable_list grad_outputs) {
     auto saved = ctx->get_saved_variables();
-    const auto &x = saved[0], &index = saved[1], &w_ih = saved[2], &w_hh_t = saved[3],
+    const auto &x = saved[0], &index = saved[1], &w_ih = saved[2], &w_hh = saved[3],
                &gates = saved[4], &h = saved[5], &c = saved[6], &tanh_c = saved[7];
-    const int64_t B = x.size(0), N = x.size(1), I = x.size(2), H = w_hh_t.size(1);
+    const int64_t B = x.size(0), N = x.size(1), I = x.size(2), H = w_hh.size(2);
     auto dy = grad_outputs[0].contiguous();
     // Output grads per direction in the direction's own time order: [2, N, B, H].
     auto dh_out = torch::empty({2, N, B, H}, dy.options());
     dh_out[0].copy_(dy.narrow(2, 0, H).transpose(0, 1));
     dh_out[1].copy_(permute_frames(dy.narrow(2, H, H), index).transpose(0, 1));
     auto dgates = torch::empty({2, N, B, 4 * H}, dy.options());
-    auto w_hh = w_hh_t.transpose(1, 2).contiguous();  // [2, 4H, H]
     for_both_directions([&](int64_t d) {
-      auto dh_rec = torch::zeros({B, H}, dy.options());
-      auto dc = torch::zeros({B, H}, dy.options());
-      auto g = gates[d], tc = tanh_c[d], cd = c[d], dho = dh_out[d], dg = dgates[d], w = w_hh[d];
+      std::vector<float> dh_rec(static_cast<size_t>(B * H)), dc(static_cast<size_t>(B * H));
+      const float* g = gates[d].data_ptr<float>();
+      const float* tc = tanh_c[d].data_ptr<float>();
+      const float* cd = c[d].data_ptr<float>();
+      const float* dho = dh_out[d].data_ptr<float>();
+      const float* w = w_hh[d].data_ptr<float>();
+      float* dg = dgates[d].data_ptr<float>();
+      const int64_t gate_step = B * 4 * H, state_step = B * H;
       for (int64_t t = N - 1; t >= 0; --t) {
-        auto dg_t = dg[t];
-        cell_backward(g[t].data_ptr<float>(), tc[t].data_ptr<float>(), cd[t].data_ptr<float>(),
-                      dho[t].data_ptr<float>(), dh_rec.data_ptr<float>(), dc.data_ptr<float>(),
-                      dg_t.data_ptr<float>(), B, H);
-        at::mm_out(dh_rec, dg_t, w);  // dh_{t-1} from the recurrence
+        float* dg_t = dg + t * gate_step;
+        cell_backward(g + t * gate_step, tc + t * state_step, cd + t * state_step,
+                      dho + t * state_step, dh_rec.data(), dc.data(), dg_t, B, H);
+        recurrent_gemm_backward(w, dg_t, dh_rec.data(), B, H);  // dh_{t-1}
       }
     });
     // Weight grads over all frames at once.
