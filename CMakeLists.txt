@@ -30,6 +30,9 @@ find_package(spdlog REQUIRED)
 find_package(fmt REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(Threads REQUIRED)
+# at::parallel_for is a header template around `#pragma omp parallel`: without -fopenmp in our own
+# translation units it silently runs on one thread. torch is built with OpenMP (libgomp).
+find_package(OpenMP)
 
 # Flags for our own targets only; never touch the global CMAKE_CXX_FLAGS.
 add_library(aislib_warnings INTERFACE)

@@ -2,6 +2,11 @@
 file(GLOB_RECURSE AISLIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(aislib ${AISLIB_SOURCES})
 add_library(aislib::aislib ALIAS aislib)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(aislib PUBLIC OpenMP::OpenMP_CXX)
+else()
+  message(WARNING "OpenMP not found: aislib's own parallel loops will run on one thread")
+endif()
 target_include_directories(aislib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 # The BLAS torch itself loads (Debian's alternative, OpenBLAS): the Bi-LSTM calls it directly.

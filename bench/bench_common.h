@@ -7,6 +7,8 @@
 #include <sys/resource.h>
 #include <torch/torch.h>
 
+#include "aislib/models/threaded_gemm.h"
+
 #include <algorithm>
 #include <chrono>
 #include <ctime>
@@ -80,19 +82,29 @@ inline Flops ais_bilstm_flops(double b, double n, double d, double h, double lay
   return f;
 }
 
-/// The fp32 GEMM peak of this machine with torch's current threads: the best of `reps` square
-/// torch::mm of size n, in GFLOP/s.
-inline double gemm_peak_gflops(int64_t n = 2048, int reps = 6) {
+/// The fp32 GEMM peak of this machine with torch's current threads, in GFLOP/s: the best of
+/// `reps` square products of size n, each taken both as one torch::mm (one BLAS call, so one
+/// core here, where OpenBLAS is single-threaded) and as models::threaded_mm (rows split over
+/// torch's threads, as the library's own GEMMs are). The larger of the two is the peak, so a step
+/// that uses every core is not measured against one core's peak.
+struct GemmPeak {
+  double torch_mm = 0, threaded = 0;
+  double best() const { return std::max(torch_mm, threaded); }
+};
+inline GemmPeak gemm_peak_gflops(int64_t n = 2048, int reps = 6) {
   auto a = torch::randn({n, n}), b = torch::randn({n, n}), c = torch::empty({n, n});
+  GemmPeak peak;
   torch::mm_out(c, a, b);  // warm-up
-  double best = 0;
+  aislib::models::threaded_mm(a, b);
   for (int i = 0; i < reps; ++i) {
-    const double t0 = now_s();
+    double t0 = now_s();
     torch::mm_out(c, a, b);
-    const double dt = now_s() - t0;
-    best = std::max(best, 2.0 * n * n * n / dt / 1e9);
+    peak.torch_mm = std::max(peak.torch_mm, 2.0 * n * n * n / (now_s() - t0) / 1e9);
+    t0 = now_s();
+    c = aislib::models::threaded_mm(a, b);
+    peak.threaded = std::max(peak.threaded, 2.0 * n * n * n / (now_s() - t0) / 1e9);
   }
-  return best;
+  return peak;
 }
 
 }  // namespace bench

@@ -162,8 +162,11 @@ int main(int argc, char** argv) {
   const double achieved = flops.train_step() / med / 1e9;
   bench::report("train_step_gflops", achieved, "GFLOP/s", ctx);
   if (!no_peak) {
-    const double peak = bench::gemm_peak_gflops();
-    bench::report("gemm_peak_gflops", peak, "GFLOP/s", ctx + " n=2048");
+    const auto gemm = bench::gemm_peak_gflops();
+    const double peak = gemm.best();
+    bench::report("gemm_peak_gflops", peak, "GFLOP/s",
+                  ctx + fmt::format(" n=2048 torch_mm={:.1f} threaded_mm={:.1f}", gemm.torch_mm,
+                                    gemm.threaded));
     bench::report("train_step_fraction_of_peak", achieved / peak, "ratio", ctx);
   }
   bench::report("train_peak_rss", bench::peak_rss_mib(), "MiB", ctx);

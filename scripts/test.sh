@@ -8,7 +8,9 @@ if [ ! -d "$here/../shared/data" ]; then
   echo "error: ../shared/data is missing beside the checkout ($here/../shared/data); the data tests need it" >&2
   exit 1
 fi
-(cd "$here/build" && ctest --output-on-failure -j "$(nproc)")
+# ctest runs one test per core, so each test gets one torch thread ("0 = all cores" reads
+# OMP_NUM_THREADS); the tests of the threaded paths set their own thread counts.
+(cd "$here/build" && OMP_NUM_THREADS=1 ctest --output-on-failure -j "$(nproc)")
 # The Debug ASan+UBSan configuration (build-asan/) runs the C++ tests as well, all but a few slow
 # end-to-end tests (scripts/test_asan.sh lists them; docs/security.md says why). Opt-in with
 # AISLIB_ASAN=1 for now: its cold build takes longer than CI's budget on 2 cores, and it has not yet

@@ -6,6 +6,7 @@
 #include "aislib/core/error.h"
 #include "aislib/core/files.h"
 #include "aislib/core/logging.h"
+#include "aislib/core/threads.h"
 #include "commands.h"
 
 int main(int argc, char** argv) {
@@ -15,8 +16,14 @@ int main(int argc, char** argv) {
   std::string log_level;
   app.add_option("--log-level", log_level,
                  "trace|debug|info|warn|error|off (default: $AISLIB_LOG or info)");
+  int threads = 0;
+  app.add_option("--threads", threads,
+                 "torch intra-op threads (default 0: $OMP_NUM_THREADS, else all cores; "
+                 "train.threads and eval --threads override it)")
+      ->check(CLI::NonNegativeNumber);
   app.parse_complete_callback([&] {
     if (!log_level.empty()) aislib::core::set_log_level(aislib::core::parse_log_level(log_level));
+    aislib::core::use_threads(threads);
   });
   ais::register_commands(app);
   try {

@@ -11,6 +11,7 @@
 #include "aislib/models/direct_head.h"
 #include "aislib/models/registry.h"
 #include "aislib/models/slerp_offset_head.h"
+#include "aislib/models/threaded_gemm.h"
 #include "aislib/models/transformer_encoder.h"
 #include "aislib/rig/clip.h"
 #include "aislib/rig/masking.h"
@@ -369,6 +370,40 @@ TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same we
   }
   CHECK(
       models::reverse_within_lengths(models::reverse_within_lengths(x, lengths), lengths).equal(x));
+}
+
+TEST_CASE("threaded GEMMs and linear equal torch's, forward and backward, on 1 and 2 threads",
+          "[models]") {
+  const int previous = torch::get_num_threads();
+  const int threads = GENERATE(1, 2);
+  INFO("threads " << threads);
+  torch::set_num_threads(threads);
+  torch::manual_seed(21);
+  // 203 rows: not a multiple of the split's row alignment; 6.1M multiply-adds: split on 2 threads.
+  auto a = torch::randn({203, 300}), b = torch::randn({300, 100}), bias = torch::randn({100});
+  CHECK(torch::allclose(models::threaded_mm(a, b), torch::mm(a, b), 1e-5, 1e-4));
+  CHECK(torch::allclose(models::threaded_mm(a, b, bias), torch::addmm(bias, a, b), 1e-5, 1e-4));
+  CHECK(torch::allclose(models::threaded_mm(a.t().contiguous().t(), b), torch::mm(a, b), 1e-5,
+                        1e-4));  // a transposed view
+  auto x0 = torch::randn({7, 29, 300}), w0 = torch::randn({100, 300}) * 0.05;
+  auto dy = torch::randn({7, 29, 100});
+  auto grads = [&](bool ours, bool with_bias) {
+    auto x = x0.clone().requires_grad_(true), w = w0.clone().requires_grad_(true);
+    auto bb = bias.clone().requires_grad_(true);
+    torch::Tensor bias_arg = with_bias ? bb : torch::Tensor();
+    auto y = ours ? models::linear(x, w, bias_arg) : torch::nn::functional::linear(x, w, bias_arg);
+    (y * dy).sum().backward();
+    return std::vector<torch::Tensor>{y.detach(), x.grad(), w.grad(),
+                                      with_bias ? bb.grad() : torch::zeros({1})};
+  };
+  for (const bool with_bias : {true, false}) {
+    const auto want = grads(false, with_bias), got = grads(true, with_bias);
+    for (size_t i = 0; i < want.size(); ++i) {
+      INFO("bias " << with_bias << ", tensor " << i << " (output, dx, dw, db)");
+      CHECK(torch::allclose(got[i], want[i], 1e-5, 1e-4));
+    }
+  }
+  torch::set_num_threads(previous);
 }
 
 TEST_CASE("the Bi-LSTM's hand-written backward equals autograd through torch's LSTM", "[models]") {

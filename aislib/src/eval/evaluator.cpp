@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "aislib/core/error.h"
+#include "aislib/core/threads.h"
 #include "aislib/eval/metrics.h"
 #include "aislib/models/checkpoint.h"
 #include "aislib/rig/masking.h"
@@ -21,8 +22,7 @@ namespace {
 class ThreadScope {
  public:
   explicit ThreadScope(int threads) : previous_(torch::get_num_threads()) {
-    const int n = threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency());
-    if (n > 0) torch::set_num_threads(n);
+    core::use_threads(threads);
   }
   ~ThreadScope() { torch::set_num_threads(previous_); }
 

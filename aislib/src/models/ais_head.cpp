@@ -1,6 +1,6 @@
 #include "aislib/models/ais_head.h"
 
-#include <torch/nn/functional/linear.h>
+#include "aislib/models/threaded_gemm.h"
 
 namespace aislib::models {
 
@@ -18,8 +18,8 @@ ModelOutput AisHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch&
     // on the fly, so the parameters and checkpoints stay the three MLPs').
     auto la = mlp_alpha->layer(0), ls = mlp_synth->layer(0), lb = mlp_beta->layer(0);
     const int64_t w = la->weight.size(0);
-    auto y = mlp_alpha->activate(torch::linear(h, torch::cat({la->weight, ls->weight, lb->weight}),
-                                               torch::cat({la->bias, ls->bias, lb->bias})));
+    auto y = mlp_alpha->activate(linear(h, torch::cat({la->weight, ls->weight, lb->weight}),
+                                        torch::cat({la->bias, ls->bias, lb->bias})));
     a = mlp_alpha->forward_tail(y.narrow(-1, 0, w));
     s = mlp_synth->forward_tail(y.narrow(-1, w, w));
     b = mlp_beta->forward_tail(y.narrow(-1, 2 * w, w));

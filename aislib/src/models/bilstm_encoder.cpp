@@ -1,5 +1,7 @@
 #include "aislib/models/bilstm_encoder.h"
 
+#include "aislib/models/threaded_gemm.h"
+
 #include <ATen/Parallel.h>
 #include <torch/autograd.h>
 #include <torch/nn/functional/dropout.h>
@@ -177,6 +179,7 @@ template <typename F>
 void for_both_directions(F&& fn) {
   if (at::get_num_threads() >= 2 && !at::in_parallel_region()) {
     at::parallel_for(0, 2, 1, [&](int64_t begin, int64_t end) {
+      torch::NoGradGuard no_grad;  // per thread: OpenMP's workers do not inherit the caller's
       for (int64_t d = begin; d < end; ++d) fn(d);
     });
   } else {
@@ -198,7 +201,7 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     x = x.contiguous();
     auto w_ih = torch::cat({w_ih_f, w_ih_b}, 0);                    // [8H, I]
     auto bias = torch::cat({b_ih_f + b_hh_f, b_ih_b + b_hh_b}, 0);  // [8H]
-    auto proj = torch::addmm(bias, x.view({B * N, I}), w_ih.t()).view({B, N, 8 * H});
+    auto proj = threaded_mm(x.view({B * N, I}), w_ih.t(), bias).view({B, N, 8 * H});
     // gates [2, N, B, 4H]: direction-major, so each direction's frames are one matrix.
     auto gates = torch::empty({2, N, B, 4 * H}, x.options());
     gates[0].copy_(proj.narrow(2, 0, 4 * H).transpose(0, 1));
@@ -258,16 +261,20 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     });
     // Weight grads over all frames at once.
     auto h_prev = h.narrow(1, 0, N).reshape({2, N * B, H});
-    auto d_w_hh = torch::bmm(dgates.view({2, N * B, 4 * H}).transpose(1, 2), h_prev);  // [2,4H,H]
+    auto d_w_hh = torch::empty({2, 4 * H, H}, dy.options());
+    for_both_directions([&](int64_t d) {
+      auto out = d_w_hh[d];
+      at::mm_out(out, dgates[d].view({N * B, 4 * H}).t(), h_prev[d]);
+    });
     auto d_bias = dgates.sum({1, 2});                                                  // [2, 4H]
     // Back to [B, N, 8H] in input frame order, for the input projection's grads.
     auto dproj = torch::empty({B, N, 8 * H}, dy.options());
     dproj.narrow(2, 0, 4 * H).copy_(dgates[0].transpose(0, 1));
     dproj.narrow(2, 4 * H, 4 * H).copy_(permute_frames(dgates[1].transpose(0, 1), index));
     auto dproj2 = dproj.view({B * N, 8 * H});
-    auto d_w_ih = torch::mm(dproj2.t(), x.view({B * N, I}));  // [8H, I]
+    auto d_w_ih = threaded_mm(dproj2.t(), x.view({B * N, I}));  // [8H, I]
     Tensor dx;
-    if (ctx->needs_input_grad(0)) dx = torch::mm(dproj2, w_ih).view({B, N, I});
+    if (ctx->needs_input_grad(0)) dx = threaded_mm(dproj2, w_ih).view({B, N, I});
     auto d_w_ih_f = d_w_ih.narrow(0, 0, 4 * H), d_w_ih_b = d_w_ih.narrow(0, 4 * H, 4 * H);
     // b_ih and b_hh get the same gradient; separate tensors, as autograd may keep them as .grad.
     return {dx,       Tensor(),  d_w_ih_f,  d_w_hh[0],        d_bias[0], d_bias[0].clone(),

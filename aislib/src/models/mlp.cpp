@@ -1,5 +1,7 @@
 #include "aislib/models/mlp.h"
 
+#include "aislib/models/threaded_gemm.h"
+
 #include <torch/nn/functional/dropout.h>
 #include <torch/nn/modules/linear.h>
 
@@ -61,7 +63,10 @@ torch::Tensor MlpImpl::forward(const torch::Tensor& x) {
   torch::Tensor y = x;
   const size_t n = layers_->size();
   for (size_t i = 0; i < n; ++i) {
-    y = layers_[i]->as<torch::nn::Linear>()->forward(y);
+    {
+      auto* l = layers_[i]->as<torch::nn::Linear>();
+      y = linear(y, l->weight, l->bias);
+    }
     if (i + 1 < n) {
       y = activation_(y);
       if (options.dropout() > 0) y = torch::dropout(y, options.dropout(), is_training());
@@ -76,7 +81,10 @@ torch::Tensor MlpImpl::forward_tail(const torch::Tensor& first) {
   if (n == 1) return y;
   if (options.dropout() > 0) y = torch::dropout(y, options.dropout(), is_training());
   for (size_t i = 1; i < n; ++i) {
-    y = layers_[i]->as<torch::nn::Linear>()->forward(y);
+    {
+      auto* l = layers_[i]->as<torch::nn::Linear>();
+      y = linear(y, l->weight, l->bias);
+    }
     if (i + 1 < n) {
       y = activation_(y);
       if (options.dropout() > 0) y = torch::dropout(y, options.dropout(), is_training());

@@ -20,6 +20,7 @@
 #include "aislib/core/lock.h"
 #include "aislib/core/logging.h"
 #include "aislib/core/progress.h"
+#include "aislib/core/threads.h"
 #include "aislib/data/dataset.h"
 #include "aislib/eval/metrics.h"
 #include "aislib/models/builder.h"
@@ -291,7 +292,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   const bool writer = group == nullptr || group->is_writer();
   std::optional<core::RunLock> run_lock;
   if (writer) run_lock.emplace(dir);
-  if (tc.threads > 0) torch::set_num_threads(static_cast<int>(tc.threads));
+  core::use_threads(static_cast<int>(tc.threads));
 
   torch::manual_seed(tc.seed);
   auto model = models::build_model(config.model, data.schema);
