@@ -337,7 +337,10 @@ TEST_CASE("a sequence predicts the same alone or padded beside a longer one", "[
 TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same weights",
           "[models]") {
   torch::manual_seed(14);
-  const int64_t in = 7, hidden = 5, layers = 2;
+  // H = 16 (a multiple of 8) takes the register-blocked recurrent kernels; H = 5 takes BLAS.
+  const int64_t hidden = GENERATE(5, 16);
+  INFO("hidden " << hidden);
+  const int64_t in = 7, layers = 2;
   models::BiLstmEncoder ours(models::BiLstmEncoderOptions(in).hidden(hidden).layers(layers));
   torch::nn::LSTM reference(
       torch::nn::LSTMOptions(in, hidden).num_layers(layers).bidirectional(true).batch_first(true));
@@ -354,17 +357,19 @@ TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same we
       }
     }
   }
-  auto x = torch::randn({3, 9, in});
-  auto lengths = torch::tensor({9, 4, 6}, torch::kLong);
+  // 5 sequences: one block of 4 batch rows and a remainder in the kernels.
+  auto x = torch::randn({5, 9, in});
+  auto lengths = torch::tensor({9, 4, 6, 9, 2}, torch::kLong);
   x[1].narrow(0, 4, 5).fill_(1e3);  // padding garbage
   x[2].narrow(0, 6, 3).fill_(-1e3);
+  x[4].narrow(0, 2, 7).fill_(1e3);
   auto packed = torch::nn::utils::rnn::pack_padded_sequence(x, lengths, true, false);
   auto want = std::get<0>(torch::nn::utils::rnn::pad_packed_sequence(
       std::get<0>(reference->forward_with_packed_input(packed)), true, 0.0, 9));
   auto got = ours->forward(x, lengths);
   CHECK((got - want).abs().max().item<float>() <= 1e-6);
   // Batch 1 takes the matrix-vector path of the recurrence.
-  for (int64_t b = 0; b < 3; ++b) {
+  for (int64_t b = 0; b < 5; ++b) {
     auto one = ours->forward(x.narrow(0, b, 1), lengths.narrow(0, b, 1));
     CHECK((one - want.narrow(0, b, 1)).abs().max().item<float>() <= 1e-6);
   }
@@ -410,15 +415,17 @@ TEST_CASE("the Bi-LSTM's hand-written backward equals autograd through torch's L
   // Reference: each layer as two torch::nn::LSTM calls (the second on the sequences reversed
   // within their lengths), differentiated by autograd.
   torch::manual_seed(15);
-  const int64_t in = 6, hidden = 5, layers = 2;
+  const int64_t hidden = GENERATE(5, 16);  // 16: the register-blocked recurrent kernels
+  const int64_t in = 6, layers = 2;
   models::BiLstmEncoder ours(models::BiLstmEncoderOptions(in).hidden(hidden).layers(layers));
-  auto lengths_all = torch::tensor({8, 3, 6}, torch::kLong);
-  auto x_all = torch::randn({3, 8, in});
+  auto lengths_all = torch::tensor({8, 3, 6, 8, 5}, torch::kLong);
+  auto x_all = torch::randn({5, 8, in});
   x_all[1].narrow(0, 3, 5).fill_(1e3);  // padding garbage must not reach any gradient
-  auto weight_all = torch::randn({3, 8, 2 * hidden});
-  // Batch 1 (the second sequence, the padded one) takes the matrix-vector path.
-  const int64_t first = GENERATE(0, 1), batch = first == 0 ? 3 : 1;
-  INFO("batch " << batch);
+  auto weight_all = torch::randn({5, 8, 2 * hidden});
+  // Batch 1 (the second sequence, the padded one) takes the matrix-vector path; batch 5, one
+  // block of 4 rows and a remainder in the kernels.
+  const int64_t first = GENERATE(0, 1), batch = first == 0 ? 5 : 1;
+  INFO("hidden " << hidden << ", batch " << batch);
   auto lengths = lengths_all.narrow(0, first, batch);
   auto x0 = x_all.narrow(0, first, batch).contiguous();
   auto weight = weight_all.narrow(0, first, batch);

@@ -44,11 +44,130 @@ void sgemm_(const char* transa, const char* transb, const int* m, const int* n, 
             const float* beta, float* c, const int* ldc);
 }
 
-// out[B, 4H] = beta out + h[B, H] W^T, with W [4H, H] row-major (torch's weight_hh).
-void recurrent_gemm(const float* w, const float* h, float* out, int64_t batch, int64_t hidden,
-                    float beta) {
+// The per-step kernels below are also built for AVX2+FMA, picked at load time where the CPU
+// has it (GCC's function multiversioning; the default build targets plain x86-64).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_ADDRESS__)
+#define AISLIB_VECTOR_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define AISLIB_VECTOR_CLONES
+#endif
+
+// Register-blocked kernels for the recurrent products at batch >= 2 with H a multiple of 8. The
+// per-step product is small ([B, H] x [H, 4H]), and OpenBLAS packs all of W_hh (1 MiB) into its
+// own layout on every call; these read W_hh in place, from cache. GCC vector extensions: AVX2
+// registers in the x86-64-v3 clone, pairs of SSE registers in the default one.
+using Vec8 = float __attribute__((vector_size(32)));
+// Passing Vec8 by value is an ABI question only across translation units; these are internal.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+inline Vec8 load8(const float* p) {
+  Vec8 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline float sum8(Vec8 v) {
+  return ((v[0] + v[4]) + (v[1] + v[5])) + ((v[2] + v[6]) + (v[3] + v[7]));
+}
+
+// out[b, j] += sum_k h[b, k] w[j, k]: 2 rows of W by 4 rows of h per block, vectorised along k.
+AISLIB_VECTOR_CLONES
+void recurrent_kernel(const float* w, const float* h, float* out, int64_t batch, int64_t hidden) {
+  const int64_t k_len = hidden, j_len = 4 * hidden;
+  for (int64_t j = 0; j < j_len; j += 2) {
+    const float* w0 = w + j * k_len;
+    const float* w1 = w0 + k_len;
+    int64_t b = 0;
+    for (; b + 4 <= batch; b += 4) {
+      Vec8 a00{}, a01{}, a10{}, a11{}, a20{}, a21{}, a30{}, a31{};
+      const float* h0 = h + b * k_len;
+      for (int64_t k = 0; k < k_len; k += 8) {
+        const Vec8 x0 = load8(w0 + k), x1 = load8(w1 + k);
+        Vec8 y = load8(h0 + k);
+        a00 += y * x0;
+        a01 += y * x1;
+        y = load8(h0 + k_len + k);
+        a10 += y * x0;
+        a11 += y * x1;
+        y = load8(h0 + 2 * k_len + k);
+        a20 += y * x0;
+        a21 += y * x1;
+        y = load8(h0 + 3 * k_len + k);
+        a30 += y * x0;
+        a31 += y * x1;
+      }
+      float* o = out + b * j_len + j;
+      o[0] += sum8(a00);
+      o[1] += sum8(a01);
+      o[j_len] += sum8(a10);
+      o[j_len + 1] += sum8(a11);
+      o[2 * j_len] += sum8(a20);
+      o[2 * j_len + 1] += sum8(a21);
+      o[3 * j_len] += sum8(a30);
+      o[3 * j_len + 1] += sum8(a31);
+    }
+    for (; b < batch; ++b) {
+      Vec8 a0{}, a1{};
+      const float* hb = h + b * k_len;
+      for (int64_t k = 0; k < k_len; k += 8) {
+        const Vec8 y = load8(hb + k);
+        a0 += y * load8(w0 + k);
+        a1 += y * load8(w1 + k);
+      }
+      out[b * j_len + j] += sum8(a0);
+      out[b * j_len + j + 1] += sum8(a1);
+    }
+  }
+}
+
+// out[b, k] = sum_j g[b, j] w[j, k]: 4 rows of g by 16 columns of W per block, vectorised along k.
+AISLIB_VECTOR_CLONES
+void recurrent_backward_kernel(const float* w, const float* g, float* out, int64_t batch,
+                               int64_t hidden) {
+  const int64_t k_len = hidden, j_len = 4 * hidden;
+  for (int64_t k = 0; k < k_len; k += 16) {
+    const bool two = k + 16 <= k_len;  // else only 8 columns are left
+    int64_t b = 0;
+    for (; b + 4 <= batch; b += 4) {
+      Vec8 a00{}, a01{}, a10{}, a11{}, a20{}, a21{}, a30{}, a31{};
+      const float* g0 = g + b * j_len;
+      for (int64_t j = 0; j < j_len; ++j) {
+        const float* wj = w + j * k_len + k;
+        const Vec8 x0 = load8(wj), x1 = two ? load8(wj + 8) : Vec8{};
+        a00 += g0[j] * x0;
+        a01 += g0[j] * x1;
+        a10 += g0[j_len + j] * x0;
+        a11 += g0[j_len + j] * x1;
+        a20 += g0[2 * j_len + j] * x0;
+        a21 += g0[2 * j_len + j] * x1;
+        a30 += g0[3 * j_len + j] * x0;
+        a31 += g0[3 * j_len + j] * x1;
+      }
+      const Vec8 acc[4][2] = {{a00, a01}, {a10, a11}, {a20, a21}, {a30, a31}};
+      for (int r = 0; r < 4; ++r) {
+        std::memcpy(out + (b + r) * k_len + k, &acc[r][0], sizeof(Vec8));
+        if (two) std::memcpy(out + (b + r) * k_len + k + 8, &acc[r][1], sizeof(Vec8));
+      }
+    }
+    for (; b < batch; ++b) {
+      Vec8 a0{}, a1{};
+      const float* gb = g + b * j_len;
+      for (int64_t j = 0; j < j_len; ++j) {
+        const float* wj = w + j * k_len + k;
+        a0 += gb[j] * load8(wj);
+        if (two) a1 += gb[j] * load8(wj + 8);
+      }
+      std::memcpy(out + b * k_len + k, &a0, sizeof a0);
+      if (two) std::memcpy(out + b * k_len + k + 8, &a1, sizeof a1);
+    }
+  }
+}
+
+// out[B, 4H] += h[B, H] W^T, with W [4H, H] row-major (torch's weight_hh).
+void recurrent_gemm(const float* w, const float* h, float* out, int64_t batch, int64_t hidden) {
+  if (batch >= 2 && hidden % 8 == 0) return recurrent_kernel(w, h, out, batch, hidden);
   const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
-  const float alpha = 1.0f;
+  const float alpha = 1.0f, beta = 1.0f;
   if (b == 1) {
     sgemv_("T", &k, &m, &alpha, w, &k, h, &one, &beta, out, &one);
   } else {
@@ -59,6 +178,7 @@ void recurrent_gemm(const float* w, const float* h, float* out, int64_t batch, i
 // out[B, H] = g[B, 4H] W, with W [4H, H] row-major: the recurrent part of dh_{t-1}.
 void recurrent_gemm_backward(const float* w, const float* g, float* out, int64_t batch,
                              int64_t hidden) {
+  if (batch >= 2 && hidden % 8 == 0) return recurrent_backward_kernel(w, g, out, batch, hidden);
   const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
   const float alpha = 1.0f, beta = 0.0f;
   if (b == 1) {
@@ -67,15 +187,6 @@ void recurrent_gemm_backward(const float* w, const float* g, float* out, int64_t
     sgemm_("N", "N", &k, &b, &m, &alpha, w, &k, g, &m, &beta, out, &k);
   }
 }
-
-// The per-step elementwise loops are also built for AVX2+FMA, picked at load time where the CPU
-// has it (GCC's function multiversioning; the default build targets plain x86-64).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
-    !defined(__SANITIZE_ADDRESS__)
-#define AISLIB_VECTOR_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
-#else
-#define AISLIB_VECTOR_CLONES
-#endif
 
 // exp(x) in a branch-free form the compiler vectorises: Cephes' expf (range reduction by ln 2 in
 // two parts, degree-5 polynomial, about 1 ulp). x is clamped to [-87, 88], where the gates
@@ -220,7 +331,7 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
       const int64_t gate_step = B * 4 * H, state_step = B * H;
       for (int64_t t = 0; t < N; ++t) {
         float* g_t = g + t * gate_step;
-        recurrent_gemm(w, hd + t * state_step, g_t, B, H, 1.0f);
+        recurrent_gemm(w, hd + t * state_step, g_t, B, H);
         cell_activations(g_t, cd + t * state_step, cd + (t + 1) * state_step,
                          td + t * state_step, hd + (t + 1) * state_step, B, H);
       }
