@@ -11,11 +11,10 @@ fi
 # ctest runs one test per core, so each test gets one torch thread ("0 = all cores" reads
 # OMP_NUM_THREADS); the tests of the threaded paths set their own thread counts.
 (cd "$here/build" && OMP_NUM_THREADS=1 ctest --output-on-failure -j "$(nproc)")
-# The Debug ASan+UBSan configuration (build-asan/) runs the C++ tests as well, all but a few slow
-# end-to-end tests (scripts/test_asan.sh lists them; docs/security.md says why). Opt-in with
-# AISLIB_ASAN=1 for now: its cold build takes longer than CI's budget on 2 cores, and it has not yet
-# been run on the merged tree (issue 11 stays open for this).
-if [ -n "${AISLIB_ASAN:-}" ] && [ -z "${AISLIB_SKIP_ASAN:-}" ]; then
+# The Debug ASan+UBSan configuration (build-asan/) runs the C++ tests as well, all but two slow
+# end-to-end tests (scripts/test_asan.sh lists them; docs/security.md says why).
+# AISLIB_SKIP_ASAN=1 leaves this stage out (for a quick local run; CI always runs it).
+if [ -z "${AISLIB_SKIP_ASAN:-}" ]; then
   "$here/scripts/build.sh" asan
   "$here/scripts/test_asan.sh"
 fi
