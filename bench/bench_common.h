@@ -7,15 +7,15 @@
 #include <sys/resource.h>
 #include <torch/torch.h>
 
-#include "aislib/models/threaded_gemm.h"
-
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <string>
 #include <vector>
+
+#include "aislib/models/threaded_gemm.h"
 
 namespace bench {
 

@@ -1,6 +1,12 @@
 #include "support.h"
 
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <filesystem>
+
+extern char** environ;
 
 namespace aislib::testing {
 std::string data_dir() {
@@ -10,5 +16,30 @@ std::string data_dir() {
          << dir << " (clone the project beside ../shared so that ../shared/data exists)");
   }
   return dir;
+}
+
+std::string temp_dir(const std::string& prefix, const std::string& name) {
+  auto dir = std::filesystem::temp_directory_path() /
+             (prefix + "_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+int run_ais(const std::vector<std::string>& args, pid_t* pid) {
+  std::vector<std::string> full = {AIS_BINARY};
+  full.insert(full.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : full) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t child = 0;
+  REQUIRE(posix_spawn(&child, AIS_BINARY, nullptr, nullptr, argv.data(), environ) == 0);
+  if (pid != nullptr) {
+    *pid = child;
+    return 0;
+  }
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 }  // namespace aislib::testing

@@ -18,31 +18,14 @@
 #include "aislib/train/pipeline.h"
 #include "support.h"
 
-extern char** environ;
 namespace fs = std::filesystem;
 using namespace aislib;
 
 namespace {
 
-std::string temp_dir(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("aislib_dist_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
-}
+std::string temp_dir(const std::string& name) { return testing::temp_dir("aislib_dist", name); }
 
-int run_ais(const std::vector<std::string>& args) {
-  std::vector<std::string> full = {AIS_BINARY};
-  full.insert(full.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : full) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  REQUIRE(posix_spawn(&pid, AIS_BINARY, nullptr, nullptr, argv.data(), environ) == 0);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
+using testing::run_ais;
 
 int count_lines(const std::string& path) {
   std::ifstream in(path);
@@ -180,27 +163,30 @@ TEST_CASE("2 Gloo processes on localhost train the weights of 1 process with the
   fs::remove_all(dir);
 }
 
-TEST_CASE("ais run with --list then --task then --collect then --jobs gives one table", "[distributed]") {
+TEST_CASE("ais run with --list then --task then --collect then --jobs gives one table",
+          "[distributed]") {
   const auto dir = temp_dir("sweep");
   const std::string exp = dir + "/sweep.yaml";
-  std::ofstream(exp) << "experiment:\n  name: sweep\n  seeds: [0]\n"
-                        "  variants: {a: [model.head.name=ais], b: [model.head.name=direct], "
-                        "c: [model.head.name=interp_only]}\n"
-                        "data:\n  source: files\n  paths: [" +
-                            testing::data_dir() +
-                            "/quaternius/Male_Casual]\n"
-                            "  window: 24\n  eval_window: 24\n  eval_stride: 24\n  test_fraction: 0.2\n"
-                            "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 8}}\n"
-                            "  head: {name: ais, mlp: {depth: 2, width: 8}}\n"
-                            "schedule: {name: dba}\n"
-                            "train:\n  steps: 4\n  batch_size: 2\n  val_every: 4\n  log_every: 2\n"
-                            "  threads: 1\n  workers: 1\n"
-                            "eval: {sets: [algo, rand], batch_size: 8}\n";
+  std::ofstream(exp)
+      << "experiment:\n  name: sweep\n  seeds: [0]\n"
+         "  variants: {a: [model.head.name=ais], b: [model.head.name=direct], "
+         "c: [model.head.name=interp_only]}\n"
+         "data:\n  source: files\n  paths: [" +
+             testing::data_dir() +
+             "/quaternius/Male_Casual]\n"
+             "  window: 24\n  eval_window: 24\n  eval_stride: 24\n  test_fraction: 0.2\n"
+             "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 8}}\n"
+             "  head: {name: ais, mlp: {depth: 2, width: 8}}\n"
+             "schedule: {name: dba}\n"
+             "train:\n  steps: 4\n  batch_size: 2\n  val_every: 4\n  log_every: 2\n"
+             "  threads: 1\n  workers: 1\n"
+             "eval: {sets: [algo, rand], batch_size: 8}\n";
   const std::string runs = dir + "/runs", results = dir + "/results";
   const std::string list_out = dir + "/list.txt";
   // --list: one line per run (index, variant, seed, run dir).
   {
-    std::string cmd = std::string(AIS_BINARY) + " run " + exp + " --runs-dir " + runs + " --list > " + list_out;
+    std::string cmd =
+        std::string(AIS_BINARY) + " run " + exp + " --runs-dir " + runs + " --list > " + list_out;
     REQUIRE(std::system(cmd.c_str()) == 0);
     std::ifstream in(list_out);
     std::vector<std::string> lines;
@@ -209,23 +195,29 @@ TEST_CASE("ais run with --list then --task then --collect then --jobs gives one 
     CHECK(lines[1] == "1\tb\t0\t" + runs + "/sweep/default/b/seed0");
   }
   // An array task trains and scores its run only, and writes no table.
-  REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--task", "1", "--quiet"}) == 0);
+  REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--task", "1",
+                   "--quiet"}) == 0);
   CHECK(fs::exists(runs + "/sweep/default/b/seed0/done"));
   CHECK(fs::exists(runs + "/sweep/default/b/seed0/eval.json"));
   CHECK(!fs::exists(runs + "/sweep/default/a/seed0"));
   CHECK(!fs::exists(results + "/sweep.md"));
   CHECK(run_ais({"run", exp, "--runs-dir", runs, "--task", "3", "--quiet"}) == 2);  // out of range
   // --collect trains nothing: the table holds the finished run only.
-  REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--collect", "--quiet"}) == 0);
+  REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--collect",
+                   "--quiet"}) == 0);
   CHECK(!fs::exists(runs + "/sweep/default/a/seed0"));
   std::ifstream md(results + "/sweep.md");
   const std::string table((std::istreambuf_iterator<char>(md)), {});
-  CHECK_THAT(table, Catch::Contains("| b |") && !Catch::Contains("| a |") && !Catch::Contains("| c |"));
+  CHECK_THAT(table,
+             Catch::Contains("| b |") && !Catch::Contains("| a |") && !Catch::Contains("| c |"));
   // --jobs 2 trains the two missing runs in parallel processes, then the full table.
-  REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--jobs", "2", "--quiet"}) == 0);
-  for (const char* v : {"a", "b", "c"}) CHECK(fs::exists(runs + "/sweep/default/" + v + "/seed0/done"));
+  REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--jobs", "2",
+                   "--quiet"}) == 0);
+  for (const char* v : {"a", "b", "c"})
+    CHECK(fs::exists(runs + "/sweep/default/" + v + "/seed0/done"));
   std::ifstream md2(results + "/sweep.md");
   const std::string full((std::istreambuf_iterator<char>(md2)), {});
-  CHECK_THAT(full, Catch::Contains("| a |") && Catch::Contains("| b |") && Catch::Contains("| c |"));
+  CHECK_THAT(full,
+             Catch::Contains("| a |") && Catch::Contains("| b |") && Catch::Contains("| c |"));
   fs::remove_all(dir);
 }

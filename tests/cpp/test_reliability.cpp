@@ -29,17 +29,17 @@
 #include "aislib/train/trainer.h"
 #include "support.h"
 
-extern char** environ;
 namespace fs = std::filesystem;
 using namespace aislib;
 
 namespace {
 
-std::string temp_dir(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("aislib_rel_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
+std::string temp_dir(const std::string& name) { return testing::temp_dir("aislib_rel", name); }
+
+// The tool with its logging off: these tests assert on exit codes and files.
+int run_ais(std::vector<std::string> args) {
+  args.insert(args.begin(), {"--log-level", "off"});
+  return testing::run_ais(args);
 }
 
 std::string bytes_of(const std::string& path) {
@@ -161,19 +161,6 @@ class FileSizeLimit {
   rlimit old_{};
   sighandler_t old_handler_{};
 };
-
-int run_ais(const std::vector<std::string>& args) {
-  std::vector<std::string> full = {AIS_BINARY, "--log-level", "off"};
-  full.insert(full.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : full) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  REQUIRE(posix_spawn(&pid, AIS_BINARY, nullptr, nullptr, argv.data(), environ) == 0);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
 
 const char* kBvh =
     "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition "

@@ -19,18 +19,14 @@
 #include "aislib/train/trainer.h"
 #include "support.h"
 
-extern char** environ;
 namespace fs = std::filesystem;
 using namespace aislib;
 
 namespace {
 
-std::string temp_dir(const std::string& name) {
-  auto dir = fs::temp_directory_path() / ("aislib_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
-}
+std::string temp_dir(const std::string& name) { return testing::temp_dir("aislib_test", name); }
+
+using testing::run_ais;
 
 std::string write(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;
@@ -39,32 +35,20 @@ std::string write(const std::string& path, const std::string& text) {
 
 /// A tiny training config on the Quaternius curves (24 clips, D = 312).
 std::string tiny_config(const std::string& dir, int64_t steps) {
-  return write(dir + "/tiny.yaml", "name: tiny\n"
-               "data:\n  source: files\n  paths: [" + testing::data_dir() + "/quaternius]\n"
-               "  window: 24\n  eval_window: 24\n  eval_stride: 24\n  test_fraction: 0.1\n"
-               "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 16}}\n"
-               "  head: {name: ais, mlp: {depth: 2, width: 16}}\n"
-               "schedule: {name: dba, augmentation: 2}\n"
-               "train:\n  steps: " + std::to_string(steps) + "\n  batch_size: 4\n  val_every: 20\n  log_every: 10\n"
-               "  threads: 1\n  workers: 2\n  optim: {warmup_steps: 5}\n"
-               "eval: {sets: [algo, rand, prod], batch_size: 8}\n");
-}
-
-int run_ais(const std::vector<std::string>& args, pid_t* out_pid = nullptr) {
-  std::vector<std::string> full = {AIS_BINARY};
-  full.insert(full.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : full) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  REQUIRE(posix_spawn(&pid, AIS_BINARY, nullptr, nullptr, argv.data(), environ) == 0);
-  if (out_pid) {
-    *out_pid = pid;
-    return 0;
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return write(dir + "/tiny.yaml",
+               "name: tiny\n"
+               "data:\n  source: files\n  paths: [" +
+                   testing::data_dir() +
+                   "/quaternius]\n"
+                   "  window: 24\n  eval_window: 24\n  eval_stride: 24\n  test_fraction: 0.1\n"
+                   "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 16}}\n"
+                   "  head: {name: ais, mlp: {depth: 2, width: 16}}\n"
+                   "schedule: {name: dba, augmentation: 2}\n"
+                   "train:\n  steps: " +
+                   std::to_string(steps) +
+                   "\n  batch_size: 4\n  val_every: 20\n  log_every: 10\n"
+                   "  threads: 1\n  workers: 2\n  optim: {warmup_steps: 5}\n"
+                   "eval: {sets: [algo, rand, prod], batch_size: 8}\n");
 }
 
 std::string file_bytes(const std::string& path) {
@@ -188,7 +172,8 @@ TEST_CASE("SIGKILL mid-run then --resume gives the weights of an uninterrupted r
   REQUIRE(WIFSIGNALED(status));
   // Without --resume an existing run is refused; with it, training continues.
   CHECK(run_ais({"train", "--config", cfg, "--run-dir", dir + "/killed", "--quiet"}) == 2);
-  REQUIRE(run_ais({"train", "--config", cfg, "--run-dir", dir + "/killed", "--resume", "--quiet"}) == 0);
+  REQUIRE(run_ais({"train", "--config", cfg, "--run-dir", dir + "/killed", "--resume",
+                   "--quiet"}) == 0);
   CHECK(fs::read_symlink(dir + "/killed/last") == fs::read_symlink(dir + "/straight/last"));
   const auto final_rel = fs::read_symlink(dir + "/straight/last").string();
   CHECK(file_bytes(dir + "/killed/" + final_rel + "/model.ckpt") ==

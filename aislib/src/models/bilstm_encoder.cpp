@@ -1,7 +1,5 @@
 #include "aislib/models/bilstm_encoder.h"
 
-#include "aislib/models/threaded_gemm.h"
-
 #include <ATen/Parallel.h>
 #include <torch/autograd.h>
 #include <torch/nn/functional/dropout.h>
@@ -11,6 +9,8 @@
 #include <cstring>
 #include <stdexcept>
 #include <vector>
+
+#include "aislib/models/threaded_gemm.h"
 
 namespace aislib::models {
 namespace {
@@ -216,10 +216,10 @@ inline float gate_tanh(float x) { return 1.0f - 2.0f / (1.0f + gate_exp(2.0f * x
 //   i, f, o = sigmoid, g = tanh;  c_t = f c_{t-1} + i g;  h_t = o tanh(c_t).
 // The gates hold the pre-activations (P_t + h_{t-1} W_hh^T) and get the activated gates (kept for
 // backward). Restrict parameters of an inlined function: that is what lets GCC vectorise it.
-inline void cell_activations_row(float* __restrict gi, float* __restrict gf,
-                                 float* __restrict gg, float* __restrict go,
-                                 const float* __restrict c_prev, float* __restrict c,
-                                 float* __restrict tanh_c, float* __restrict h, int64_t hidden) {
+inline void cell_activations_row(float* __restrict gi, float* __restrict gf, float* __restrict gg,
+                                 float* __restrict go, const float* __restrict c_prev,
+                                 float* __restrict c, float* __restrict tanh_c, float* __restrict h,
+                                 int64_t hidden) {
   for (int64_t j = 0; j < hidden; ++j) {
     const float i = gate_sigmoid(gi[j]), f = gate_sigmoid(gf[j]);
     const float g = gate_tanh(gg[j]), o = gate_sigmoid(go[j]);
@@ -253,9 +253,8 @@ inline void cell_backward_row(const float* __restrict gi, const float* __restric
                               const float* __restrict gg, const float* __restrict go,
                               const float* __restrict tanh_c, const float* __restrict c_prev,
                               const float* __restrict dh_out, const float* __restrict dh_rec,
-                              float* __restrict dc, float* __restrict dgi,
-                              float* __restrict dgf, float* __restrict dgg,
-                              float* __restrict dgo, int64_t hidden) {
+                              float* __restrict dc, float* __restrict dgi, float* __restrict dgf,
+                              float* __restrict dgg, float* __restrict dgo, int64_t hidden) {
   for (int64_t j = 0; j < hidden; ++j) {
     const float i = gi[j], f = gf[j], g = gg[j], o = go[j];
     const float dh = dh_out[j] + dh_rec[j];
@@ -318,8 +317,8 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     gates[0].copy_(proj.narrow(2, 0, 4 * H).transpose(0, 1));
     gates[1].copy_(permute_frames(proj.narrow(2, 4 * H, 4 * H), index).transpose(0, 1));
     proj = Tensor();
-    auto w_hh = torch::stack({w_hh_f, w_hh_b}).contiguous();             // [2, 4H, H]
-    auto h = torch::zeros({2, N + 1, B, H}, x.options());               // h[:, 0] = h_{-1} = 0
+    auto w_hh = torch::stack({w_hh_f, w_hh_b}).contiguous();  // [2, 4H, H]
+    auto h = torch::zeros({2, N + 1, B, H}, x.options());     // h[:, 0] = h_{-1} = 0
     auto c = torch::zeros({2, N + 1, B, H}, x.options());
     auto tanh_c = torch::empty({2, N, B, H}, x.options());
     for_both_directions([&](int64_t d) {
@@ -332,8 +331,8 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
       for (int64_t t = 0; t < N; ++t) {
         float* g_t = g + t * gate_step;
         recurrent_gemm(w, hd + t * state_step, g_t, B, H);
-        cell_activations(g_t, cd + t * state_step, cd + (t + 1) * state_step,
-                         td + t * state_step, hd + (t + 1) * state_step, B, H);
+        cell_activations(g_t, cd + t * state_step, cd + (t + 1) * state_step, td + t * state_step,
+                         hd + (t + 1) * state_step, B, H);
       }
     });
     auto out_f = h[0].narrow(0, 1, N).transpose(0, 1);                         // [B, N, H]
@@ -377,7 +376,7 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
       auto out = d_w_hh[d];
       at::mm_out(out, dgates[d].view({N * B, 4 * H}).t(), h_prev[d]);
     });
-    auto d_bias = dgates.sum({1, 2});                                                  // [2, 4H]
+    auto d_bias = dgates.sum({1, 2});  // [2, 4H]
     // Back to [B, N, 8H] in input frame order, for the input projection's grads.
     auto dproj = torch::empty({B, N, 8 * H}, dy.options());
     dproj.narrow(2, 0, 4 * H).copy_(dgates[0].transpose(0, 1));

@@ -87,7 +87,8 @@ Tensor linear(const Tensor& x, const Tensor& weight, const Tensor& bias) {
   if (!x.device().is_cpu() || x.scalar_type() != at::kFloat || at::get_num_threads() < 2) {
     return torch::nn::functional::linear(x, weight, bias);
   }
-  return ThreadedLinear::apply(x, weight, bias.defined() ? bias : torch::empty({0}, x.options()))[0];
+  return ThreadedLinear::apply(x, weight,
+                               bias.defined() ? bias : torch::empty({0}, x.options()))[0];
 }
 
 }  // namespace aislib::models
