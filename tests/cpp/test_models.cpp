@@ -1,6 +1,7 @@
 // Models: one shared check for every registered head x encoder, head-specific properties,
 // padding invariance, checkpoints, registries, and a small learning test.
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 
@@ -375,6 +376,22 @@ TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same we
   }
   CHECK(
       models::reverse_within_lengths(models::reverse_within_lengths(x, lengths), lengths).equal(x));
+}
+
+TEST_CASE("a NaN in S0 reaches the Bi-LSTM's output instead of vanishing", "[models]") {
+  // The trainer's NaN check sees the loss only: the hand-written cell must propagate NaN.
+  const int64_t hidden = GENERATE(5, 16);
+  INFO("hidden " << hidden);
+  torch::manual_seed(3);
+  models::BiLstmEncoder encoder(models::BiLstmEncoderOptions(4).hidden(hidden).layers(1));
+  torch::NoGradGuard no_grad;
+  auto x = torch::randn({2, 6, 4});
+  auto lengths = torch::tensor({6, 6}, torch::kLong);
+  CHECK(torch::isfinite(encoder->forward(x, lengths)).all().item<bool>());
+  x[0][2][1] = std::numeric_limits<float>::quiet_NaN();
+  auto y = encoder->forward(x, lengths);
+  CHECK(torch::isnan(y[0]).any().item<bool>());
+  CHECK(torch::isfinite(y[1]).all().item<bool>());  // the other sequence is untouched
 }
 
 TEST_CASE("threaded GEMMs and linear equal torch's, forward and backward, on 1 and 2 threads",

@@ -203,8 +203,11 @@ inline float gate_exp(float x) {
   p = p * r + 4.1665795894e-2f;
   p = p * r + 1.6666665459e-1f;
   p = p * r + 5.0000001201e-1f;
-  const float y = p * (r * r) + r + 1.0f;
-  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;  // 2^n
+  const float y = p * (r * r) + r + 1.0f;  // NaN when x is NaN, so a NaN input stays NaN
+  // 2^n from its exponent bits; n in [-126, 127] here, except for a NaN x (converting NaN to an
+  // integer is undefined behaviour, so that lane takes n = 0 and y carries the NaN).
+  const float n_finite = n == n ? n : 0.0f;
+  const int32_t bits = (static_cast<int32_t>(n_finite) + 127) << 23;
   float scale;
   std::memcpy(&scale, &bits, sizeof scale);
   return y * scale;
