@@ -16,8 +16,12 @@ target_link_libraries(aislib
   PRIVATE aislib_warnings yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(aislib PRIVATE AISLIB_VERSION="${PROJECT_VERSION}" AISLIB_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")
 set_target_properties(aislib PROPERTIES POSITION_INDEPENDENT_CODE ON)
-# The LSTM cell's clamps only vectorise without trapping math (no code here reads FP exceptions).
-set_source_files_properties(src/models/bilstm_encoder.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+# The LSTM cell's and the AIS blend's clamps only vectorise without trapping math (no code here
+# reads FP exceptions).
+set_source_files_properties(src/models/bilstm_encoder.cpp src/models/ais_head.cpp
+                            PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+# The fused Adam's sqrt only vectorises when it need not set errno.
+set_source_files_properties(src/train/optimizer.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 if(AISLIB_SANITIZE)
   target_link_libraries(aislib PUBLIC aislib_warnings)
 endif()

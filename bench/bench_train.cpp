@@ -21,6 +21,7 @@
 #include "aislib/schedules/registry.h"
 #include "aislib/train/config.h"
 #include "aislib/train/loss.h"
+#include "aislib/train/optimizer.h"
 #include "aislib/train/pipeline.h"
 #include "aislib/train/trainer.h"
 #include "bench_common.h"
@@ -56,7 +57,7 @@ int main(int argc, char** argv) {
   int64_t batch = 16, frames = 224, steps = 8, warmup = 2, threads = 0, workers = 2, pose_dim = 596;
   double hours = 0.1;
   std::string export_dir;
-  bool no_peak = false;
+  bool no_peak = false, torch_optimizer = false;
   app.add_option("--batch", batch, "windows per step");
   app.add_option("--frames", frames, "frames per window");
   app.add_option("--steps", steps, "timed steps")->check(CLI::PositiveNumber);
@@ -67,6 +68,8 @@ int main(int argc, char** argv) {
   app.add_option("--pose-dim", pose_dim, "approximate D of the generated rig");
   app.add_option("--export", export_dir, "write the prepared clips and DBA keys (.npy) and exit");
   app.add_flag("--no-peak", no_peak, "skip the GEMM peak measurement");
+  app.add_flag("--torch-optimizer", torch_optimizer,
+               "torch::optim::Adam and zero_grad instead of the trainer's fused Adam (an A/B)");
   CLI11_PARSE(app, argc, argv);
   core::tune_allocator();  // as the ais CLI does
   if (threads > 0) torch::set_num_threads(static_cast<int>(threads));
@@ -111,10 +114,18 @@ int main(int argc, char** argv) {
   torch::manual_seed(0);
   auto model = models::build_model(config.model, data.schema);
   train::PoseLoss loss{train::PoseLossOptions(d)};
-  std::vector<torch::optim::OptimizerParamGroup> groups;
-  groups.emplace_back(model->parameters(), std::make_unique<torch::optim::AdamOptions>(1e-3));
-  groups.emplace_back(loss->sigma_parameters(), std::make_unique<torch::optim::AdamOptions>(1e-3));
-  torch::optim::Adam optimizer(std::move(groups), torch::optim::AdamOptions(1e-3));
+  // The trainer's optimizer (fused Adam), or with --torch-optimizer torch's Adam and zero_grad.
+  std::unique_ptr<torch::optim::Optimizer> optimizer;
+  if (torch_optimizer) {
+    std::vector<torch::optim::OptimizerParamGroup> groups;
+    groups.emplace_back(model->parameters(), std::make_unique<torch::optim::AdamOptions>(1e-3));
+    groups.emplace_back(loss->sigma_parameters(),
+                        std::make_unique<torch::optim::AdamOptions>(1e-3));
+    optimizer =
+        std::make_unique<torch::optim::Adam>(std::move(groups), torch::optim::AdamOptions(1e-3));
+  } else {
+    optimizer = train::make_optimizer(config.train.optim, *model, *loss);
+  }
 
   train::PipelineOptions po;
   po.batch_size = batch;
@@ -138,10 +149,14 @@ int main(int argc, char** argv) {
     auto b = pipeline.next();
     auto out = model->forward(b.masked);
     auto l = loss->forward(out.p_pred, b.target, b.masked.valid, b.masked.keymask);
-    optimizer.zero_grad();
+    if (torch_optimizer) {
+      optimizer->zero_grad();
+    } else {
+      train::clear_gradients(*optimizer);
+    }
     l.backward();
     torch::nn::utils::clip_grad_norm_(model->parameters(), config.train.optim.grad_clip);
-    optimizer.step();
+    optimizer->step();
     if (s >= warmup) step_s.push_back(bench::now_s() - t0);
   }
   const double elapsed = bench::now_s() - t_start;

@@ -8,9 +8,16 @@ export CCACHE_BASEDIR="$here"
 jobs="${AISLIB_BUILD_JOBS:-$(nproc)}"
 case "$preset" in
   release) dir="$here/build"; flags=(-DCMAKE_BUILD_TYPE=Release -DAISLIB_BUILD_PYTHON=ON) ;;
-  # No precompiled header: a .gch is rebuilt in every checkout, so with one ccache misses on every
-  # file of a fresh clone (CI); without, a warm cache serves them all.
-  asan) dir="$here/build-asan"; flags=(-DCMAKE_BUILD_TYPE=Debug -DAISLIB_SANITIZE=ON -DAISLIB_BUILD_PYTHON=OFF -DAISLIB_PCH=OFF) ;;
+  # A unity build: the cost of a Debug ASan object is mostly torch's headers and the template
+  # code they instantiate, which a unity file pays once for several sources (a cold build takes a
+  # third of the time). No precompiled header: its .gch differs per checkout, so ccache would miss.
+  asan) dir="$here/build-asan"
+        flags=(-DCMAKE_BUILD_TYPE=Debug -DAISLIB_SANITIZE=ON -DAISLIB_BUILD_PYTHON=OFF -DAISLIB_PCH=OFF
+               -DCMAKE_UNITY_BUILD=ON -DCMAKE_UNITY_BUILD_BATCH_SIZE=8)
+        # With -g ccache also hashes the working directory; without that a clone at another path
+        # reuses the objects of the sources built on their own (only the debug info's
+        # compilation directory differs).
+        export CCACHE_NOHASHDIR=1 ;;
   *) echo "unknown preset '$preset' (known: release, asan)" >&2; exit 2 ;;
 esac
 cmake -S "$here" -B "$dir" -DPython_EXECUTABLE=/usr/bin/python3 "${flags[@]}" >/dev/null

@@ -11,14 +11,13 @@ fi
 # ctest runs one test per core, so each test gets one torch thread ("0 = all cores" reads
 # OMP_NUM_THREADS); the tests of the threaded paths set their own thread counts.
 (cd "$here/build" && OMP_NUM_THREADS=1 ctest --output-on-failure -j "$(nproc)")
-# The Debug ASan+UBSan configuration (build-asan/) runs the C++ tests as well, all but two slow
-# end-to-end tests (scripts/test_asan.sh lists them; docs/security.md says why). Opt-in with
-# AISLIB_ASAN=1 for now: in a checkout at a new path its Debug objects miss ccache (ccache hashes
-# the working directory when compiling with -g), and a cold ASan build exceeds CI's budget.
-if [ -n "${AISLIB_ASAN:-}" ]; then
-  "$here/scripts/build.sh" asan
-  "$here/scripts/test_asan.sh"
-fi
 if compgen -G "$here/tests/python/test_*.py" >/dev/null; then
   PYTHONPATH="$here/build/python${PYTHONPATH:+:$PYTHONPATH}" /usr/bin/python3 -m pytest -q "$here/tests/python"
+fi
+# Then the Debug ASan+UBSan configuration (build-asan/, a unity build) runs the C++ tests again:
+# all but two slow end-to-end tests (scripts/test_asan.sh lists them; docs/security.md says why).
+# AISLIB_ASAN=0 skips it for a quick local run.
+if [ "${AISLIB_ASAN:-1}" != 0 ]; then
+  "$here/scripts/build.sh" asan
+  "$here/scripts/test_asan.sh"
 fi

@@ -14,8 +14,10 @@
 #include "aislib/core/error.h"
 #include "aislib/core/logging.h"
 #include "aislib/io/bvh.h"
+#include "support_files.h"
 
 using namespace aislib;
+using aislib::testing::data_dir;
 using io::BvhChannel;
 using io::BvhClip;
 using io::FrameCountPolicy;
@@ -69,13 +71,6 @@ std::string to_crlf(const std::string& text) {
     out.push_back(c);
   }
   return out;
-}
-
-std::string data_dir() {
-  const std::string dir = AISLIB_DATA_DIR;
-  INFO("AISLIB_DATA_DIR=" << dir << " must hold the shared data (see shared/data/README.md)");
-  REQUIRE(fs::is_directory(dir));
-  return dir;
 }
 
 std::vector<std::string> all_bvh_files() {

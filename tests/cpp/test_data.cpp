@@ -19,15 +19,16 @@ int joint_index(const rig::Clip& c, const std::string& name) {
 }
 }  // namespace
 
-TEST_CASE("LaFAN1 clip as a rig: 22 rotation controllers, root translation, plausible FK", "[data]") {
+TEST_CASE("LaFAN1 clip as a rig: 22 rotation controllers, root translation, plausible FK",
+          "[data]") {
   auto clip = data::load_clip(data_dir() + "/lafan1/ground1_subject5.bvh");
   CHECK(clip.fps == 30.0);
   CHECK(clip.skeleton->joint_names.size() == 22);
   CHECK(clip.schema.controllers().size() == 22);
   CHECK(clip.schema.pose_dim() == 3 + 22 * 6);
   CHECK(clip.root_controller == 0);
-  CHECK(clip.skeleton->parents ==
-        std::vector<int64_t>{-1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 12, 11, 14, 15, 16, 11, 18, 19, 20});
+  CHECK(clip.skeleton->parents == std::vector<int64_t>{-1, 0,  1,  2,  3,  0,  5,  6,  7,  0,  9,
+                                                       10, 11, 12, 11, 14, 15, 16, 11, 18, 19, 20});
   auto pos = joint_positions(clip);  // [N, 22, 3], Y-up, cm
   auto frame0 = pos[0];
   const double head_y = frame0[joint_index(clip, "Head")][1].item<double>();
@@ -58,8 +59,9 @@ TEST_CASE("rig pose -> BVH -> rig pose is lossless and Euler-continuous", "[data
 }
 
 TEST_CASE("normalisation: 3 sigma on translations and scales only, saved and reloaded", "[data]") {
-  rig::RigSchema schema({{"root", {{"translate", rig::AttributeKind::kTranslation},
-                                   {"rotate", rig::AttributeKind::kRotation}}},
+  rig::RigSchema schema({{"root",
+                          {{"translate", rig::AttributeKind::kTranslation},
+                           {"rotate", rig::AttributeKind::kRotation}}},
                          {"arm", {{"scale", rig::AttributeKind::kScale}}}});
   torch::manual_seed(0);
   auto poses = torch::randn({500, schema.pose_dim()}) * 4 + 2;
@@ -76,7 +78,9 @@ TEST_CASE("normalisation: 3 sigma on translations and scales only, saved and rel
   CHECK(loaded.normalise(poses).equal(out));
   // A constant dimension stays finite.
   auto constant = torch::ones({10, schema.pose_dim()});
-  CHECK(torch::isfinite(rig::Normalizer::fit({constant}, schema).normalise(constant)).all().item<bool>());
+  CHECK(torch::isfinite(rig::Normalizer::fit({constant}, schema).normalise(constant))
+            .all()
+            .item<bool>());
 }
 
 TEST_CASE("root relative to the first frame; discrete held from the last keypose", "[data]") {
@@ -84,7 +88,8 @@ TEST_CASE("root relative to the first frame; discrete held from the last keypose
                          {"root", {{"translate", rig::AttributeKind::kTranslation}}}});
   auto pose = torch::arange(3 * 9, torch::kFloat).view({3, 9});
   auto rel = rig::make_root_relative(pose, schema, 1);
-  CHECK(rel.narrow(1, 6, 3).equal(torch::tensor(std::vector<float>{0, 0, 0, 9, 9, 9, 18, 18, 18}).view({3, 3})));
+  CHECK(rel.narrow(1, 6, 3).equal(
+      torch::tensor(std::vector<float>{0, 0, 0, 9, 9, 9, 18, 18, 18}).view({3, 3})));
   CHECK(rel.narrow(1, 0, 6).equal(pose.narrow(1, 0, 6)));
   auto discrete = torch::tensor({0, 1, 2, 3, 4, 5}, torch::kLong).view({6, 1});
   auto held = rig::hold_discrete(discrete, {0, 3, 5});
@@ -113,8 +118,10 @@ TEST_CASE("dataset loader: LaFAN1 totals, subject-5 split, windows", "[data]") {
   auto frac = data::split_by_fraction(clips, 0.05, 7);
   CHECK(frac.test.size() == 1);
   CHECK(frac.test == data::split_by_fraction(clips, 0.05, 7).test);
-  CHECK_THROWS_WITH(data::load_clips({data_dir() + "/nope"}), Catch::Contains("no such file or folder"));
-  CHECK_THROWS_WITH(data::load_clips({data_dir() + "/lafan1/*.xyz"}), Catch::Contains("no clip files match"));
+  CHECK_THROWS_WITH(data::load_clips({data_dir() + "/nope"}),
+                    Catch::Contains("no such file or folder"));
+  CHECK_THROWS_WITH(data::load_clips({data_dir() + "/lafan1/*.xyz"}),
+                    Catch::Contains("no clip files match"));
 }
 
 TEST_CASE("Quaternius curves: production keys and one shared rig", "[data]") {

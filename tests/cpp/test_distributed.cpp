@@ -23,7 +23,9 @@ using namespace aislib;
 
 namespace {
 
-std::string temp_dir(const std::string& name) { return testing::temp_dir("aislib_dist", name); }
+std::string dist_temp_dir(const std::string& name) {
+  return testing::temp_dir("aislib_dist", name);
+}
 
 using testing::run_ais;
 
@@ -120,7 +122,7 @@ TEST_CASE("shard losses scaled by their frame share sum to the global-batch loss
 
 TEST_CASE("2 Gloo processes on localhost train the weights of 1 process with the same global batch",
           "[distributed]") {
-  const auto dir = temp_dir("train");
+  const auto dir = dist_temp_dir("train");
   const std::string config = dir + "/tiny.yaml";
   std::ofstream(config)
       << "name: tiny\n"
@@ -165,7 +167,7 @@ TEST_CASE("2 Gloo processes on localhost train the weights of 1 process with the
 
 TEST_CASE("ais run with --list then --task then --collect then --jobs gives one table",
           "[distributed]") {
-  const auto dir = temp_dir("sweep");
+  const auto dir = dist_temp_dir("sweep");
   const std::string exp = dir + "/sweep.yaml";
   std::ofstream(exp)
       << "experiment:\n  name: sweep\n  seeds: [0]\n"

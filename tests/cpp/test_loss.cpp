@@ -12,12 +12,12 @@ namespace {
 // its padding frame holds NaN, which must not leak.
 //   b0 t0: [1,0,0,0]  b0 t1: [0,4,0,0]  b0 t2: [0,0,1,2]
 //   b1 t0: [2,0,0,0]  b1 t1: [1,1,1,1]  b1 t2: padding
-struct Example {
+struct LossExample {
   torch::Tensor pred, gt, valid, keymask, sigma;
 };
-Example example() {
+LossExample example() {
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  Example e;
+  LossExample e;
   e.gt = torch::tensor(std::vector<float>{1, 0, 0, 0, 0, 4, 0, 0, 0,   0,   1,   2,  //
                                           2, 0, 0, 0, 1, 1, 1, 1, nan, nan, nan, nan})
              .view({2, 3, 4});
@@ -119,4 +119,34 @@ TEST_CASE("NaN on padding frames reaches neither the loss nor the gradients", "[
   CHECK(torch::isfinite(loss->sigma.grad()).all().item<bool>());
   CHECK(torch::isfinite(pred.grad()).all().item<bool>());
   CHECK(pred.grad()[1][2].abs().sum().item<double>() == 0);
+}
+
+TEST_CASE("the fused uncertainty L1 equals the formula in double, value and gradients", "[loss]") {
+  torch::manual_seed(21);
+  const int64_t b = 3, n = 50, d = 37;
+  for (int threads : {1, 2}) {
+    at::set_num_threads(threads);
+    auto pred = torch::randn({b, n, d}, torch::requires_grad());
+    auto gt = torch::randn({b, n, d});
+    gt[2].narrow(0, 40, 10).fill_(std::numeric_limits<float>::quiet_NaN());  // padding
+    auto mask = torch::rand({b, n}) < 0.7;
+    mask[2].narrow(0, 40, 10).fill_(false);
+    auto sigma = (torch::rand({d}) + 0.5).requires_grad_(true);
+    auto l = uncertainty_l1(pred, gt, sigma, mask);
+    const auto grads = torch::autograd::grad({l * 3.0}, {pred, sigma});
+
+    auto pd = pred.detach().to(torch::kDouble).requires_grad_(true);
+    auto sd = sigma.detach().to(torch::kDouble).requires_grad_(true);
+    auto m = mask.unsqueeze(-1);
+    auto err = torch::where(m, pd - gt.to(torch::kDouble), torch::zeros({}, torch::kDouble)).abs();
+    auto per_frame = (err / (2 * sd * sd) + torch::log1p(sd * sd)).sum(-1);
+    auto ref = torch::where(mask, per_frame, torch::zeros({}, torch::kDouble)).sum() /
+               mask.sum().to(torch::kDouble);
+    const auto ref_grads = torch::autograd::grad({ref * 3.0}, {pd, sd});
+    INFO("threads " << threads);
+    CHECK(std::abs(l.item<double>() - ref.item<double>()) < 1e-5 * ref.item<double>());
+    CHECK((grads[0].to(torch::kDouble) - ref_grads[0]).abs().max().item<double>() < 1e-7);
+    CHECK((grads[1].to(torch::kDouble) - ref_grads[1]).abs().max().item<double>() < 1e-5);
+  }
+  at::set_num_threads(1);
 }

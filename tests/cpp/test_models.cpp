@@ -1,11 +1,12 @@
 // Models: one shared check for every registered head x encoder, head-specific properties,
 // padding invariance, checkpoints, registries, and a small learning test.
 #include <cmath>
-#include <limits>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "aislib/geometry/rotations.h"
+#include "aislib/models/ais_head.h"
 #include "aislib/models/bilstm_encoder.h"
 #include "aislib/models/builder.h"
 #include "aislib/models/checkpoint.h"
@@ -80,14 +81,14 @@ torch::Tensor random_poses(int64_t b, int64_t n, const rig::RigSchema& schema) {
   return p;
 }
 
-struct Example {
+struct ModelExample {
   torch::Tensor poses;
   rig::MaskedBatch batch;
 };
 
 /// Three sequences of different lengths, keyposes every few frames.
-Example random_example(const rig::RigSchema& schema, int64_t n = 12) {
-  Example e;
+ModelExample random_example(const rig::RigSchema& schema, int64_t n = 12) {
+  ModelExample e;
   e.poses = random_poses(3, n, schema);
   auto keymask = torch::rand({3, n}) < 0.3;
   auto lengths = torch::tensor({n, n - 3, n - 5}, torch::kLong);
@@ -632,7 +633,7 @@ namespace {
 /// translations). Between keyposes every value follows a slow-in ease e(w) = w^3 of the key
 /// values (angles for the rotation), so it stays between the surrounding keyposes (reachable by
 /// interp_only) but is far from both linear interpolation and the keyposes themselves.
-Example learning_example() {
+ModelExample learning_example() {
   const int64_t b = 4, n = 32;
   const std::vector<std::vector<int64_t>> keys = {
       {0, 8, 16, 24, 31}, {0, 6, 12, 18, 24, 31}, {0, 5, 13, 20, 31}, {0, 10, 20, 31}};
@@ -731,4 +732,69 @@ TEST_CASE("AIS-BiLSTM also learns under the uncertainty-weighted loss, sigma wit
   INFO("L1 " << initial << " -> " << final_l1);
   CHECK(final_l1 * 10 <= initial);
   CHECK_FALSE(torch::equal(loss->sigma, torch::ones({schema.pose_dim()})));  // sigma moved
+}
+
+TEST_CASE("the AIS head's fused blend follows the paper's equations, forward and backward",
+          "[models]") {
+  // Reference: the equations in double through autograd, from the head's own MLP outputs.
+  const auto schema = tiny_schema();
+  torch::manual_seed(11);
+  auto ex = random_example(schema, 40);
+  const int64_t hidden = 24;
+  models::AisHead head(
+      models::HeadOptions(hidden, models::PoseLayout::from_schema(schema)).mlp_width(32));
+  for (int threads : {1, 2}) {
+    at::set_num_threads(threads);
+    for (bool all_outputs : {false, true}) {
+      INFO("threads " << threads << ", loss on every output: " << all_outputs);
+      auto batch = ex.batch;
+      batch.p_prev = batch.p_prev.clone().requires_grad_(all_outputs);
+      batch.p_next = batch.p_next.clone().requires_grad_(all_outputs);
+      auto h = torch::randn({3, 40, hidden}, torch::requires_grad());
+      const auto weights = torch::randn({4, 3, 40, schema.pose_dim()});
+      auto out = head->forward(h, batch);
+      auto loss = (out.p_pred * weights[0]).sum();
+      if (all_outputs) {
+        loss = loss + (out.alpha * weights[1]).sum() + (out.p_interp * weights[2]).sum() +
+               (out.beta * weights[3]).sum();
+      }
+      const auto inputs = all_outputs ? std::vector<torch::Tensor>{h, batch.p_prev, batch.p_next}
+                                      : std::vector<torch::Tensor>{h};
+      const auto grads = torch::autograd::grad({loss}, inputs);
+
+      auto hd = h.detach().to(torch::kDouble).requires_grad_(true);
+      auto pp = batch.p_prev.detach().to(torch::kDouble).requires_grad_(all_outputs);
+      auto pn = batch.p_next.detach().to(torch::kDouble).requires_grad_(all_outputs);
+      head->to(torch::kDouble);
+      const auto alpha = torch::sigmoid(head->mlp_alpha->forward(hd));
+      const auto p_synth = head->mlp_synth->forward(hd);
+      const auto beta = torch::sigmoid(head->mlp_beta->forward(hd));
+      const auto p_interp = (1 - alpha) * pp + alpha * pn;
+      const auto p_pred = (1 - beta) * p_interp + beta * p_synth;
+      const auto wd = weights.to(torch::kDouble);
+      auto ref_loss = (p_pred * wd[0]).sum();
+      if (all_outputs) {
+        ref_loss =
+            ref_loss + (alpha * wd[1]).sum() + (p_interp * wd[2]).sum() + (beta * wd[3]).sum();
+      }
+      const auto ref_inputs =
+          all_outputs ? std::vector<torch::Tensor>{hd, pp, pn} : std::vector<torch::Tensor>{hd};
+      const auto ref_grads = torch::autograd::grad({ref_loss}, ref_inputs);
+      head->to(torch::kFloat);
+
+      auto close = [](const torch::Tensor& a, const torch::Tensor& b, double tol) {
+        return (a.to(torch::kDouble) - b).abs().max().item<double>() < tol;
+      };
+      CHECK(close(out.alpha, alpha, 1e-6));
+      CHECK(close(out.beta, beta, 1e-6));
+      CHECK(close(out.p_interp, p_interp, 1e-5));
+      CHECK(close(out.p_pred, p_pred, 1e-5));
+      CHECK(close(out.p_synth, p_synth, 1e-5));
+      for (size_t i = 0; i < grads.size(); ++i) {
+        INFO("gradient of input " << i);
+        CHECK(close(grads[i], ref_grads[i], 1e-4));
+      }
+    }
+  }
+  at::set_num_threads(1);
 }

@@ -34,10 +34,10 @@ using namespace aislib;
 
 namespace {
 
-std::string temp_dir(const std::string& name) { return testing::temp_dir("aislib_rel", name); }
+std::string rel_temp_dir(const std::string& name) { return testing::temp_dir("aislib_rel", name); }
 
 // The tool with its logging off: these tests assert on exit codes and files.
-int run_ais(std::vector<std::string> args) {
+int run_ais_quiet(std::vector<std::string> args) {
   args.insert(args.begin(), {"--log-level", "off"});
   return testing::run_ais(args);
 }
@@ -66,7 +66,7 @@ std::string error_of(F&& f, core::ErrorClass expected) {
   return "";
 }
 
-config::ModelConfig tiny_model_config() {
+config::ModelConfig tiny_rig_model_config() {
   auto doc = config::Document::from_string(
       "model: {rig: {rotations: 1, translations: 1}, encoder: {name: bilstm, bilstm: {layers: 1, "
       "hidden: 4}}, head: {name: ais, mlp: {depth: 2, width: 4}}}");
@@ -78,7 +78,7 @@ config::ModelConfig tiny_model_config() {
 
 /// A saved tiny checkpoint (D = 9) and its config.
 std::string save_tiny_checkpoint(const std::string& path, uint64_t seed = 1) {
-  const auto config = tiny_model_config();
+  const auto config = tiny_rig_model_config();
   const auto schema = models::schema_from_config(config.rig);
   torch::manual_seed(seed);
   auto model = models::build_model(config, schema);
@@ -111,7 +111,7 @@ std::string with_header(const std::string& bytes,
 
 /// Four clips of 40 frames on a D = 9 rig (one 6D rotation, one translation).
 std::vector<rig::Clip> tiny_clips() {
-  const auto schema = models::schema_from_config(tiny_model_config().rig);
+  const auto schema = models::schema_from_config(tiny_rig_model_config().rig);
   std::vector<rig::Clip> clips;
   torch::manual_seed(5);
   for (int i = 0; i < 4; ++i) {
@@ -197,7 +197,7 @@ TEST_CASE("every fuzz regression input ends in a clean core::Error or parses", "
 
 TEST_CASE("checkpoints whose tensors disagree with their own config are rejected",
           "[reliability]") {
-  const auto dir = temp_dir("ckpt");
+  const auto dir = rel_temp_dir("ckpt");
   const auto path = save_tiny_checkpoint(dir + "/m.ckpt");
   const std::string good = bytes_of(path);
   CHECK_NOTHROW(models::load_checkpoint_bytes(good, "m.ckpt"));
@@ -258,10 +258,10 @@ TEST_CASE("checkpoints whose tensors disagree with their own config are rejected
 }
 
 TEST_CASE("a full disk while saving leaves the previous checkpoint intact", "[reliability]") {
-  const auto dir = temp_dir("full");
+  const auto dir = rel_temp_dir("full");
   const auto path = save_tiny_checkpoint(dir + "/m.ckpt", 1);
   const std::string before = bytes_of(path);
-  const auto config = tiny_model_config();
+  const auto config = tiny_rig_model_config();
   const auto schema = models::schema_from_config(config.rig);
   torch::manual_seed(2);
   auto other = models::build_model(config, schema);
@@ -279,7 +279,7 @@ TEST_CASE("a full disk while saving leaves the previous checkpoint intact", "[re
 }
 
 TEST_CASE("the trainer keeps the last good checkpoint on a full disk", "[reliability]") {
-  const auto dir = temp_dir("trainfull");
+  const auto dir = rel_temp_dir("trainfull");
   const auto data = train::prepare_data(tiny_clips(), 0.0, "", 0.0, 0, 16);
   train::TrainerOptions to;
   to.run_dir = dir + "/run";
@@ -307,7 +307,7 @@ TEST_CASE("the trainer keeps the last good checkpoint on a full disk", "[reliabi
 }
 
 TEST_CASE("a corrupt training state is refused on resume, naming the file", "[reliability]") {
-  const auto dir = temp_dir("state");
+  const auto dir = rel_temp_dir("state");
   const auto data = train::prepare_data(tiny_clips(), 0.0, "", 0.0, 0, 16);
   train::TrainerOptions to;
   to.run_dir = dir + "/run";
@@ -330,7 +330,7 @@ TEST_CASE("a corrupt training state is refused on resume, naming the file", "[re
 
 TEST_CASE("a NaN loss stops the run with the step, the clips and the last good checkpoint",
           "[reliability]") {
-  const auto dir = temp_dir("nan");
+  const auto dir = rel_temp_dir("nan");
   auto data = train::prepare_data(tiny_clips(), 0.0, "", 0.0, 0, 16);
   train::TrainerOptions to;
   to.run_dir = dir + "/run";
@@ -357,7 +357,7 @@ TEST_CASE("a NaN loss stops the run with the step, the clips and the last good c
 
 TEST_CASE("a second process on a run directory refuses; a stale lock is taken over",
           "[reliability]") {
-  const auto dir = temp_dir("lock");
+  const auto dir = rel_temp_dir("lock");
   int to_child[2], to_parent[2];
   REQUIRE(::pipe(to_child) == 0);
   REQUIRE(::pipe(to_parent) == 0);
@@ -426,7 +426,7 @@ TEST_CASE("output paths named by a config stay under the run directory", "[relia
             .name == "table/ais/seed0");
   CHECK_THAT(config::path_component_problem("a/b"), Catch::Contains("is not a plain name"));
 
-  const auto dir = temp_dir("paths");
+  const auto dir = rel_temp_dir("paths");
   std::ofstream(dir + "/e.yaml") << "experiment:\n  name: ../../outside\n"
                                     "  variants: {'/tmp/abs': [train.steps=1], ok: []}\n";
   const auto message =
@@ -492,7 +492,7 @@ TEST_CASE("bad numeric input: each case has its own clear error", "[reliability]
 
 TEST_CASE("the CLI exits with a distinct code per error class and alters no input",
           "[reliability]") {
-  const auto dir = temp_dir("cli");
+  const auto dir = rel_temp_dir("cli");
   const std::string nan_bvh = dir + "/nan.bvh", empty_bvh = dir + "/empty.bvh";
   write_bytes(nan_bvh, edit(kBvh, "6 7 8", "6 nan 8"));
   write_bytes(empty_bvh,
@@ -510,18 +510,19 @@ TEST_CASE("the CLI exits with a distinct code per error class and alters no inpu
     return files;
   };
   const auto before = snapshot();
-  CHECK(run_ais({"inspect", nan_bvh}) == 3);                        // parse
-  CHECK(run_ais({"config", "show", bad_config}) == 4);              // config
-  CHECK(run_ais({"inspect", empty_bvh}) == 5);                      // data
-  CHECK(run_ais({"model", "summary", "--checkpoint", ckpt}) == 6);  // checkpoint
-  CHECK(run_ais({"inspect", dir + "/missing.bvh"}) == 7);           // io
+  CHECK(run_ais_quiet({"inspect", nan_bvh}) == 3);                        // parse
+  CHECK(run_ais_quiet({"config", "show", bad_config}) == 4);              // config
+  CHECK(run_ais_quiet({"inspect", empty_bvh}) == 5);                      // data
+  CHECK(run_ais_quiet({"model", "summary", "--checkpoint", ckpt}) == 6);  // checkpoint
+  CHECK(run_ais_quiet({"inspect", dir + "/missing.bvh"}) == 7);           // io
   {
     // usage: the run directory is in use (train() refuses before writing anything)
     fs::create_directories(dir + "/run");
     core::RunLock held(dir + "/run");
     write_bytes(dir + "/run.yaml",
                 "name: r\ndata: {source: generated, generator: {hours: 0.002}}\n");
-    CHECK(run_ais({"train", "--config", dir + "/run.yaml", "--run-dir", dir + "/run", "-q"}) == 2);
+    CHECK(run_ais_quiet(
+              {"train", "--config", dir + "/run.yaml", "--run-dir", dir + "/run", "-q"}) == 2);
     CHECK(!fs::exists(dir + "/run/last"));
   }
   for (const auto& [path, bytes] : before) CHECK(bytes_of(path) == bytes);

@@ -93,7 +93,8 @@ TEST_CASE("masking rejects inconsistent shapes and keys out of range", "[rig]") 
   CHECK_THROWS_WITH(
       make_masked_batch(poses, torch::zeros({2, 5}, torch::kBool), torch::tensor({6, 5})),
       Catch::Contains("lengths must lie in [1, N]"));
-  CHECK_THROWS_WITH(keymask_from_indices({0, 9}, 5), Catch::Contains("keypose 9 is outside the clip (frames 0 to 4)"));
+  CHECK_THROWS_WITH(keymask_from_indices({0, 9}, 5),
+                    Catch::Contains("keypose 9 is outside the clip (frames 0 to 4)"));
   CHECK(keymask_from_indices({0, 2, 4}, 5)
             .to(torch::kLong)
             .equal(torch::tensor({1, 0, 1, 0, 1}, torch::kLong)));

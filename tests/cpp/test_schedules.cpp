@@ -228,7 +228,8 @@ TEST_CASE("DBA edge cases and option errors", "[schedules]") {
                     "(got 11)");
 }
 
-TEST_CASE("DBA on one hour of 24-fps data at D=596 gives valid keyposes (time: bench/bench_eval)", "[schedules]") {
+TEST_CASE("DBA on one hour of 24-fps data at D=596 gives valid keyposes (time: bench/bench_eval)",
+          "[schedules]") {
   const int64_t n = 24 * 3600;
   torch::manual_seed(0);
   // A random walk in steps, so that there are holds and moves.

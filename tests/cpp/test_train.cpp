@@ -15,6 +15,7 @@
 #include "aislib/schedules/registry.h"
 #include "aislib/train/config.h"
 #include "aislib/train/experiment.h"
+#include "aislib/train/optimizer.h"
 #include "aislib/train/pipeline.h"
 #include "aislib/train/trainer.h"
 #include "support.h"
@@ -24,7 +25,9 @@ using namespace aislib;
 
 namespace {
 
-std::string temp_dir(const std::string& name) { return testing::temp_dir("aislib_test", name); }
+std::string train_temp_dir(const std::string& name) {
+  return testing::temp_dir("aislib_test", name);
+}
 
 using testing::run_ais;
 
@@ -60,7 +63,7 @@ std::string file_bytes(const std::string& path) {
 }  // namespace
 
 TEST_CASE("a config with three mistakes reports all three with paths and suggestions", "[train]") {
-  const auto dir = temp_dir("cfg");
+  const auto dir = train_temp_dir("cfg");
   const auto path = write(dir + "/bad.yaml",
                           "train:\n  setps: 100\n  batch_size: -3\nmodel:\n  head: {name: aiss}\n");
   try {
@@ -83,7 +86,7 @@ TEST_CASE("a config with three mistakes reports all three with paths and suggest
 }
 
 TEST_CASE("defaults includes and overrides resolve in order", "[train]") {
-  const auto dir = temp_dir("defaults");
+  const auto dir = train_temp_dir("defaults");
   write(dir + "/base.yaml", "train: {steps: 10, batch_size: 3}\nmodel: {head: {name: direct}}\n");
   const auto path = write(dir + "/run.yaml", "defaults: base.yaml\ntrain: {steps: 20}\n");
   auto c = train::load_run_config(path, {"train.optim.lr=0.5"});
@@ -147,7 +150,7 @@ TEST_CASE("training batches depend only on (seed, step), whatever the threads", 
 }
 
 TEST_CASE("SIGKILL mid-run then --resume gives the weights of an uninterrupted run", "[train]") {
-  const auto dir = temp_dir("kill");
+  const auto dir = train_temp_dir("kill");
   const auto cfg = tiny_config(dir, 200);
   REQUIRE(run_ais({"train", "--config", cfg, "--run-dir", dir + "/straight", "--quiet"}) == 0);
 
@@ -184,4 +187,108 @@ TEST_CASE("SIGKILL mid-run then --resume gives the weights of an uninterrupted r
   const auto meta = file_bytes(dir + "/straight/meta.json");
   CHECK_THAT(meta, Catch::Contains("git_revision") && Catch::Contains("\"seed\": 0"));
   fs::remove_all(dir);
+}
+
+namespace {
+
+// Parameters of a few shapes in two groups (the second with its own lr and, for Adam, no decay),
+// the same values in both copies.
+std::vector<torch::Tensor> optimizer_params(uint64_t seed) {
+  torch::manual_seed(static_cast<int64_t>(seed));
+  std::vector<torch::Tensor> out;
+  for (auto shape : std::vector<std::vector<int64_t>>{{70000}, {33, 17}, {5}}) {
+    out.push_back(torch::randn(shape).requires_grad_(true));
+  }
+  return out;
+}
+
+template <typename Optimizer, typename Options>
+std::unique_ptr<torch::optim::Optimizer> two_groups(const std::vector<torch::Tensor>& p,
+                                                    Options base) {
+  std::vector<torch::optim::OptimizerParamGroup> groups;
+  groups.emplace_back(std::vector<torch::Tensor>{p[0], p[1]}, std::make_unique<Options>(base));
+  groups.emplace_back(std::vector<torch::Tensor>{p[2]},
+                      std::make_unique<Options>(Options(base).lr(0.03).weight_decay(0)));
+  return std::make_unique<Optimizer>(std::move(groups), base);
+}
+
+// Runs `steps` steps with the same random gradients (the last parameter gets none on odd
+// steps); returns the largest difference between the two parameter sets.
+double max_param_difference(torch::optim::Optimizer& a, const std::vector<torch::Tensor>& pa,
+                            torch::optim::Optimizer& b, const std::vector<torch::Tensor>& pb,
+                            int steps) {
+  for (int s = 0; s < steps; ++s) {
+    for (size_t i = 0; i < pa.size(); ++i) {
+      pa[i].mutable_grad().reset();
+      pb[i].mutable_grad().reset();
+      if (i + 1 == pa.size() && s % 2 == 1) continue;
+      auto g = torch::randn(pa[i].sizes()) * (s + 1);
+      pa[i].mutable_grad() = g.clone();
+      pb[i].mutable_grad() = g.clone();
+    }
+    a.step();
+    b.step();
+  }
+  double worst = 0;
+  for (size_t i = 0; i < pa.size(); ++i) {
+    worst = std::max(worst, (pa[i] - pb[i]).abs().max().item<double>());
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("fused Adam and AdamW equal torch's optimizers, state files included", "[train]") {
+  for (int threads : {1, 2}) {
+    at::set_num_threads(threads);
+    auto pa = optimizer_params(3), pb = optimizer_params(3);
+    auto base = torch::optim::AdamOptions(2e-3).betas({0.8, 0.95}).weight_decay(0.1);
+    auto fused = two_groups<train::FusedAdam>(pa, base);
+    auto reference = two_groups<torch::optim::Adam>(pb, base);
+    CHECK(max_param_difference(*fused, pa, *reference, pb, 7) < 1e-6);
+
+    // Saved by the fused one, loaded into torch's and the other way: both continue as one.
+    torch::serialize::OutputArchive out_f, out_r;
+    fused->save(out_f);
+    reference->save(out_r);
+    std::ostringstream bytes_f, bytes_r;
+    out_f.save_to(bytes_f);
+    out_r.save_to(bytes_r);
+    auto pa2 = optimizer_params(3), pb2 = optimizer_params(3);
+    for (size_t i = 0; i < pa.size(); ++i) {
+      torch::NoGradGuard no_grad;
+      pa2[i].copy_(pb[i]);
+      pb2[i].copy_(pa[i]);
+    }
+    auto fused2 = two_groups<train::FusedAdam>(pa2, base);
+    auto reference2 = two_groups<torch::optim::Adam>(pb2, base);
+    torch::serialize::InputArchive in_r, in_f;
+    std::istringstream read_r(bytes_r.str()), read_f(bytes_f.str());
+    in_r.load_from(read_r);
+    in_f.load_from(read_f);
+    fused2->load(in_r);
+    reference2->load(in_f);
+    CHECK(max_param_difference(*fused2, pa2, *reference2, pb2, 3) < 1e-6);
+
+    auto qa = optimizer_params(4), qb = optimizer_params(4);
+    auto wbase = torch::optim::AdamWOptions(1e-2).weight_decay(0.05);
+    auto fused_w = two_groups<train::FusedAdamW>(qa, wbase);
+    auto reference_w = two_groups<torch::optim::AdamW>(qb, wbase);
+    CHECK(max_param_difference(*fused_w, qa, *reference_w, qb, 7) < 1e-6);
+  }
+  at::set_num_threads(1);
+}
+
+TEST_CASE("clear_gradients drops the gradients, and a parameter without one is not stepped",
+          "[train]") {
+  auto p = optimizer_params(5);
+  auto adam = two_groups<train::FusedAdam>(p, torch::optim::AdamOptions(0.1));
+  for (auto& t : p) t.sum().backward();
+  train::clear_gradients(*adam);
+  for (auto& t : p) CHECK_FALSE(t.grad().defined());
+  const auto before = p[2].clone();
+  p[0].sum().backward();
+  adam->step();
+  CHECK(torch::equal(p[2], before));
+  CHECK_FALSE(torch::equal(p[0], optimizer_params(5)[0]));
 }

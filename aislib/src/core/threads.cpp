@@ -4,8 +4,13 @@
 #include <dlfcn.h>
 #include <sched.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cstdlib>
+#include <exception>
+#include <mutex>
 #include <thread>
+#include <vector>
 
 namespace aislib::core {
 
@@ -32,6 +37,29 @@ int use_threads(int requested) {
     set(1);
   }
   return n;
+}
+
+void parallel_for(size_t count, int num_threads, const std::function<void(size_t)>& fn) {
+  const size_t wanted = static_cast<size_t>(num_threads > 0 ? num_threads : default_threads());
+  const size_t n = std::max<size_t>(1, std::min(wanted, count));
+  std::atomic<size_t> next{0};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto worker = [&] {
+    for (size_t i = next++; i < count; i = next++) {
+      try {
+        fn(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (size_t t = 1; t < n; ++t) threads.emplace_back(worker);
+  worker();
+  for (auto& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
 }
 
 }  // namespace aislib::core

@@ -1,21 +1,17 @@
 #include "aislib/data/dataset.h"
 
 #include <fnmatch.h>
+#include <torch/torch.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <exception>
 #include <filesystem>
-#include <mutex>
 #include <set>
-#include <thread>
 #include <variant>
-
-#include <torch/torch.h>
 
 #include "aislib/core/error.h"
 #include "aislib/core/logging.h"
+#include "aislib/core/threads.h"
 
 namespace fs = std::filesystem;
 
@@ -23,7 +19,8 @@ namespace aislib::data {
 namespace {
 
 bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 bool is_curves_file(const std::string& p) { return ends_with(p, ".keys.json"); }
 bool is_bvh_file(const std::string& p) { return ends_with(p, ".bvh") || ends_with(p, ".BVH"); }
@@ -38,7 +35,8 @@ std::string stem_of(const std::string& p) {
 bool has_wildcard(const std::string& s) { return s.find_first_of("*?[") != std::string::npos; }
 
 void add_folder(const fs::path& dir, std::vector<std::string>& out) {
-  for (const auto& e : fs::recursive_directory_iterator(dir, fs::directory_options::follow_directory_symlink)) {
+  for (const auto& e :
+       fs::recursive_directory_iterator(dir, fs::directory_options::follow_directory_symlink)) {
     if (e.is_regular_file() && is_clip_file(e.path().string())) out.push_back(e.path().string());
   }
 }
@@ -63,30 +61,6 @@ void add_glob(const std::string& pattern, std::vector<std::string>& out) {
   }
 }
 
-template <typename F>
-void parallel_for(size_t count, int num_threads, F&& fn) {
-  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int n = std::max(1, std::min<int>(num_threads > 0 ? num_threads : hw, static_cast<int>(count)));
-  std::atomic<size_t> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto worker = [&] {
-    for (size_t i = next++; i < count; i = next++) {
-      try {
-        fn(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int t = 1; t < n; ++t) threads.emplace_back(worker);
-  worker();
-  for (auto& t : threads) t.join();
-  if (error) std::rethrow_exception(error);
-}
-
 uint64_t fnv1a(const std::string& s, uint64_t seed) {
   uint64_t h = 1469598103934665603ull ^ (seed * 0x9E3779B97F4A7C15ull);
   for (unsigned char c : s) {
@@ -98,9 +72,11 @@ uint64_t fnv1a(const std::string& s, uint64_t seed) {
 
 }  // namespace
 
-std::vector<std::string> find_clip_files(const std::vector<std::string>& paths, const LoadOptions& options) {
+std::vector<std::string> find_clip_files(const std::vector<std::string>& paths,
+                                         const LoadOptions& options) {
   if (options.prefer != "auto" && options.prefer != "bvh" && options.prefer != "curves") {
-    throw std::invalid_argument("unknown LoadOptions::prefer '" + options.prefer + "' (known: auto, bvh, curves)");
+    throw std::invalid_argument("unknown LoadOptions::prefer '" + options.prefer +
+                                "' (known: auto, bvh, curves)");
   }
   std::vector<std::string> files;
   for (const auto& p : paths) {
@@ -111,7 +87,8 @@ std::vector<std::string> find_clip_files(const std::vector<std::string>& paths, 
     } else if (fs::is_directory(p)) {
       add_folder(p, files);
     } else if (fs::is_regular_file(p)) {
-      if (!is_clip_file(p)) throw core::IoError("'" + p + "' is not a clip file (*.bvh or *.keys.json)");
+      if (!is_clip_file(p))
+        throw core::IoError("'" + p + "' is not a clip file (*.bvh or *.keys.json)");
       files.push_back(p);
     } else {
       throw core::IoError("no such file or folder: '" + p + "'");
@@ -141,10 +118,11 @@ rig::Clip load_clip(const std::string& path) {
   return rig::clip_from_bvh(io::read_bvh(path), path);
 }
 
-std::vector<rig::Clip> load_clips(const std::vector<std::string>& paths, const LoadOptions& options) {
+std::vector<rig::Clip> load_clips(const std::vector<std::string>& paths,
+                                  const LoadOptions& options) {
   const auto files = find_clip_files(paths, options);
   std::vector<std::variant<io::BvhClip, io::CurveClip>> raw(files.size());
-  parallel_for(files.size(), options.num_threads, [&](size_t i) {
+  core::parallel_for(files.size(), options.num_threads, [&](size_t i) {
     if (is_curves_file(files[i])) {
       raw[i] = io::read_curves(files[i]);
     } else {
@@ -154,24 +132,26 @@ std::vector<rig::Clip> load_clips(const std::vector<std::string>& paths, const L
   // Curve clips of one load share a rig: lay them all out on the union of their controllers.
   std::vector<rig::RigSchema> curve_schemas;
   std::vector<rig::Clip> clips(files.size());
-  parallel_for(files.size(), options.num_threads, [&](size_t i) {
+  core::parallel_for(files.size(), options.num_threads, [&](size_t i) {
     if (auto* b = std::get_if<io::BvhClip>(&raw[i])) clips[i] = rig::clip_from_bvh(*b, files[i]);
   });
   for (size_t i = 0; i < files.size(); ++i) {
-    if (auto* c = std::get_if<io::CurveClip>(&raw[i])) curve_schemas.push_back(rig::clip_from_curves(*c).schema);
+    if (auto* c = std::get_if<io::CurveClip>(&raw[i]))
+      curve_schemas.push_back(rig::clip_from_curves(*c).schema);
   }
   if (!curve_schemas.empty()) {
     const auto schema = rig::union_schema(curve_schemas);
-    parallel_for(files.size(), options.num_threads, [&](size_t i) {
-      if (auto* c = std::get_if<io::CurveClip>(&raw[i])) clips[i] = rig::clip_from_curves(*c, &schema);
+    core::parallel_for(files.size(), options.num_threads, [&](size_t i) {
+      if (auto* c = std::get_if<io::CurveClip>(&raw[i]))
+        clips[i] = rig::clip_from_curves(*c, &schema);
     });
   }
   core::log_debug("loaded {} clips from {} path(s)", clips.size(), paths.size());
   return clips;
 }
 
-std::vector<Window> make_windows(const std::vector<rig::Clip>& clips, int64_t length, int64_t stride,
-                                 bool strict_end) {
+std::vector<Window> make_windows(const std::vector<rig::Clip>& clips, int64_t length,
+                                 int64_t stride, bool strict_end) {
   if (length < 2) throw std::invalid_argument("window length must be >= 2");
   if (stride < 1) throw std::invalid_argument("window stride must be >= 1");
   std::vector<Window> out;
@@ -193,7 +173,8 @@ Split split_by_pattern(const std::vector<rig::Clip>& clips, const std::string& t
 }
 
 Split split_by_fraction(const std::vector<rig::Clip>& clips, double test_fraction, uint64_t seed) {
-  if (!(test_fraction >= 0 && test_fraction < 1)) throw std::invalid_argument("test_fraction must lie in [0, 1)");
+  if (!(test_fraction >= 0 && test_fraction < 1))
+    throw std::invalid_argument("test_fraction must lie in [0, 1)");
   const int n = static_cast<int>(clips.size());
   std::vector<std::pair<uint64_t, int>> order;
   for (int c = 0; c < n; ++c) order.emplace_back(fnv1a(clips[c].name, seed), c);

@@ -4,15 +4,13 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <map>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
-#include <thread>
 
 #include "aislib/core/error.h"
+#include "aislib/core/threads.h"
 #include "aislib/schedules/rng.h"
 
 namespace aislib::data {
@@ -102,17 +100,17 @@ void SyntheticStyle::validate(std::vector<std::string>& errors) const {
 }
 
 // One list of the fields, used by both JSON directions.
-#define AISLIB_STYLE_FIELDS(X)                                                                 \
-  X(gap_min)                                                                                   \
-  X(gap_max)                                                                                   \
-  X(long_gap_prob)                                                                             \
-  X(long_gap_mean) X(gap_limit) X(hold_prob) X(hold_scale) X(hold_drift) X(pose_variation)     \
-      X(partial_move_prob) X(travel_prob) X(turn_prob) X(snappiness) X(large_move)             \
-          X(anticipation_prob) X(anticipation) X(overshoot_prob) X(overshoot) X(settle_min)    \
-              X(settle_max) X(breakdown_prob) X(breakdown_min_gap) X(breakdown_arc) X(overlap) \
-                  X(linear_curve_prob) X(constant_curve_prob) X(linear_key_prob)               \
-                      X(finger_change_prob) X(face_change_prob) X(ik_switch_prob)              \
-                          X(face_switch_prob)
+#define AISLIB_STYLE_FIELDS(X)                                                                     \
+  X(gap_min)                                                                                       \
+  X(gap_max)                                                                                       \
+  X(long_gap_prob)                                                                                 \
+  X(long_gap_mean)                                                                                 \
+  X(gap_limit) X(hold_prob) X(hold_scale) X(hold_drift) X(pose_variation) X(partial_move_prob)     \
+      X(travel_prob) X(turn_prob) X(snappiness) X(large_move) X(anticipation_prob) X(anticipation) \
+          X(overshoot_prob) X(overshoot) X(settle_min) X(settle_max) X(breakdown_prob)             \
+              X(breakdown_min_gap) X(breakdown_arc) X(overlap) X(linear_curve_prob)                \
+                  X(constant_curve_prob) X(linear_key_prob) X(finger_change_prob)                  \
+                      X(face_change_prob) X(ik_switch_prob) X(face_switch_prob)
 
 nlohmann::json SyntheticStyle::to_json() const {
   nlohmann::json j;
@@ -899,28 +897,10 @@ std::vector<SyntheticClip> SyntheticCharacter::generate(double hours, uint64_t s
     sum += static_cast<double>(lengths.back());
   }
   std::vector<SyntheticClip> clips(lengths.size());
-  if (num_threads <= 0)
-    num_threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  num_threads = std::min<int>(num_threads, static_cast<int>(clips.size()));
-  std::atomic<size_t> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto work = [&] {
-    for (size_t i = next++; i < clips.size(); i = next++) {
-      try {
-        clips[i] = impl_->generate(fmt::format("{}_{:05d}", o.name_prefix, i),
-                                   schedules::derive_seed(seed, i), lengths[i]);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int i = 1; i < num_threads; ++i) threads.emplace_back(work);
-  work();
-  for (auto& th : threads) th.join();
-  if (error) std::rethrow_exception(error);
+  core::parallel_for(clips.size(), num_threads, [&](size_t i) {
+    clips[i] = impl_->generate(fmt::format("{}_{:05d}", o.name_prefix, i),
+                               schedules::derive_seed(seed, i), lengths[i]);
+  });
   return clips;
 }
 

@@ -2,14 +2,12 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <atomic>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
 #include <nlohmann/json.hpp>
-#include <thread>
 
 #include "aislib/core/error.h"
+#include "aislib/core/threads.h"
 #include "aislib/data/synthetic.h"
 
 namespace aislib::data {
@@ -19,33 +17,6 @@ namespace {
 constexpr const char* kManifest = "synthetic.json";
 constexpr const char* kFormat = "aislib-synthetic";
 constexpr int kVersion = 1;
-
-/// Runs f(i) for i in [0, n) on num_threads threads; rethrows the first exception.
-template <typename F>
-void parallel_for(size_t n, int num_threads, F&& f) {
-  if (num_threads <= 0)
-    num_threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  num_threads =
-      static_cast<int>(std::min<size_t>(static_cast<size_t>(num_threads), std::max<size_t>(n, 1)));
-  std::atomic<size_t> next{0};
-  std::exception_ptr error;
-  std::mutex mutex;
-  auto work = [&] {
-    for (size_t i = next++; i < n; i = next++) {
-      try {
-        f(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int t = 1; t < num_threads; ++t) threads.emplace_back(work);
-  work();
-  for (auto& t : threads) t.join();
-  if (error) std::rethrow_exception(error);
-}
 
 }  // namespace
 
@@ -63,7 +34,7 @@ void write_synthetic_dataset(const std::string& dir, const std::vector<Synthetic
                        {"frames", c.clip.num_frames()},
                        {"block_keys", c.block_keys}});
   }
-  parallel_for(clips.size(), num_threads, [&](size_t i) {
+  core::parallel_for(clips.size(), num_threads, [&](size_t i) {
     io::write_curves(clips[i].curves,
                      (fs::path(dir) / (clips[i].clip.name + ".keys.json")).string());
   });
@@ -110,7 +81,7 @@ SyntheticDataset read_synthetic_dataset(const std::string& dir, int num_threads)
   }
   ds.clips.resize(files.size());
   ds.all_keys.resize(files.size());
-  parallel_for(files.size(), num_threads, [&](size_t i) {
+  core::parallel_for(files.size(), num_threads, [&](size_t i) {
     const io::CurveClip curves = io::read_curves(files[i]);
     rig::Clip clip = synthetic_clip_from_curves(curves, ds.schema);
     if (clip.num_frames() != frames[i]) {

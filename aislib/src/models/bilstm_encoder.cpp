@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "aislib/models/threaded_gemm.h"
+#include "vector_math.h"
 
 namespace aislib::models {
 namespace {
@@ -43,15 +44,6 @@ void sgemm_(const char* transa, const char* transb, const int* m, const int* n, 
             const float* alpha, const float* a, const int* lda, const float* b, const int* ldb,
             const float* beta, float* c, const int* ldc);
 }
-
-// The per-step kernels below are also built for AVX2+FMA, picked at load time where the CPU
-// has it (GCC's function multiversioning; the default build targets plain x86-64).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
-    !defined(__SANITIZE_ADDRESS__)
-#define AISLIB_VECTOR_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
-#else
-#define AISLIB_VECTOR_CLONES
-#endif
 
 // Register-blocked kernels for the recurrent products at batch >= 2 with H a multiple of 8. The
 // per-step product is small ([B, H] x [H, 4H]), and OpenBLAS packs all of W_hh (1 MiB) into its
@@ -188,33 +180,6 @@ void recurrent_gemm_backward(const float* w, const float* g, float* out, int64_t
   }
 }
 
-// exp(x) in a branch-free form the compiler vectorises: Cephes' expf (range reduction by ln 2 in
-// two parts, degree-5 polynomial, about 1 ulp). x is clamped to [-87, 88], where the gates
-// have long saturated.
-inline float gate_exp(float x) {
-  x = x < -87.0f ? -87.0f : x;  // (not std::min/max: their reference form blocks vectorisation)
-  x = x > 88.0f ? 88.0f : x;
-  constexpr float kRound = 12582912.0f;  // 1.5 * 2^23: adding it rounds to an integer
-  const float n = (x * 1.44269504088896341f + kRound) - kRound;
-  const float r = (x - n * 0.693359375f) - n * -2.12194440e-4f;
-  float p = 1.9875691500e-4f;
-  p = p * r + 1.3981999507e-3f;
-  p = p * r + 8.3334519073e-3f;
-  p = p * r + 4.1665795894e-2f;
-  p = p * r + 1.6666665459e-1f;
-  p = p * r + 5.0000001201e-1f;
-  const float y = p * (r * r) + r + 1.0f;  // NaN when x is NaN, so a NaN input stays NaN
-  // 2^n from its exponent bits; n in [-126, 127] here, except for a NaN x (converting NaN to an
-  // integer is undefined behaviour, so that lane takes n = 0 and y carries the NaN).
-  const float n_finite = n == n ? n : 0.0f;
-  const int32_t bits = (static_cast<int32_t>(n_finite) + 127) << 23;
-  float scale;
-  std::memcpy(&scale, &bits, sizeof scale);
-  return y * scale;
-}
-inline float gate_sigmoid(float x) { return 1.0f / (1.0f + gate_exp(-x)); }
-inline float gate_tanh(float x) { return 1.0f - 2.0f / (1.0f + gate_exp(2.0f * x)); }
-
 // The elementwise part of one step for one batch row (torch's LSTM cell, gate order i, f, g, o):
 //   i, f, o = sigmoid, g = tanh;  c_t = f c_{t-1} + i g;  h_t = o tanh(c_t).
 // The gates hold the pre-activations (P_t + h_{t-1} W_hh^T) and get the activated gates (kept for
@@ -311,15 +276,18 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
                                Tensor w_hh_f, Tensor b_ih_f, Tensor b_hh_f, Tensor w_ih_b,
                                Tensor w_hh_b, Tensor b_ih_b, Tensor b_hh_b) {
     const int64_t B = x.size(0), N = x.size(1), I = x.size(2), H = w_hh_f.size(1);
-    x = x.contiguous();
-    auto w_ih = torch::cat({w_ih_f, w_ih_b}, 0);                    // [8H, I]
-    auto bias = torch::cat({b_ih_f + b_hh_f, b_ih_b + b_hh_b}, 0);  // [8H]
-    auto proj = threaded_mm(x.view({B * N, I}), w_ih.t(), bias).view({B, N, 8 * H});
+    // Each direction's input frames in its own time order, time-major: [N, B, I]. The input
+    // projections then write straight into the gate buffer (permuting rows commutes with the
+    // GEMM, and x is a quarter of the projections' width).
+    auto x_f = x.transpose(0, 1).contiguous();
+    auto x_b = permute_frames(x, index).transpose(0, 1).contiguous();
     // gates [2, N, B, 4H]: direction-major, so each direction's frames are one matrix.
     auto gates = torch::empty({2, N, B, 4 * H}, x.options());
-    gates[0].copy_(proj.narrow(2, 0, 4 * H).transpose(0, 1));
-    gates[1].copy_(permute_frames(proj.narrow(2, 4 * H, 4 * H), index).transpose(0, 1));
-    proj = Tensor();
+    {
+      auto g_f = gates[0].view({N * B, 4 * H}), g_b = gates[1].view({N * B, 4 * H});
+      threaded_mm_out(g_f, x_f.view({N * B, I}), w_ih_f.t(), b_ih_f + b_hh_f);
+      threaded_mm_out(g_b, x_b.view({N * B, I}), w_ih_b.t(), b_ih_b + b_hh_b);
+    }
     auto w_hh = torch::stack({w_hh_f, w_hh_b}).contiguous();  // [2, 4H, H]
     auto h = torch::zeros({2, N + 1, B, H}, x.options());     // h[:, 0] = h_{-1} = 0
     auto c = torch::zeros({2, N + 1, B, H}, x.options());
@@ -341,15 +309,16 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     auto out_f = h[0].narrow(0, 1, N).transpose(0, 1);                         // [B, N, H]
     auto out_b = permute_frames(h[1].narrow(0, 1, N).transpose(0, 1), index);  // [B, N, H]
     auto y = torch::cat({out_f, out_b}, 2);
-    ctx->save_for_backward({x, index, w_ih, w_hh, gates, h, c, tanh_c});
+    ctx->save_for_backward({x_f, x_b, index, w_ih_f, w_ih_b, w_hh, gates, h, c, tanh_c});
     return {y};
   }
 
   static variable_list backward(AutogradContext* ctx, variable_list grad_outputs) {
     auto saved = ctx->get_saved_variables();
-    const auto &x = saved[0], &index = saved[1], &w_ih = saved[2], &w_hh = saved[3],
-               &gates = saved[4], &h = saved[5], &c = saved[6], &tanh_c = saved[7];
-    const int64_t B = x.size(0), N = x.size(1), I = x.size(2), H = w_hh.size(2);
+    const auto &x_f = saved[0], &x_b = saved[1], &index = saved[2], &w_ih_f = saved[3],
+               &w_ih_b = saved[4], &w_hh = saved[5], &gates = saved[6], &h = saved[7],
+               &c = saved[8], &tanh_c = saved[9];
+    const int64_t N = x_f.size(0), B = x_f.size(1), I = x_f.size(2), H = w_hh.size(2);
     auto dy = grad_outputs[0].contiguous();
     // Output grads per direction in the direction's own time order: [2, N, B, H].
     auto dh_out = torch::empty({2, N, B, H}, dy.options());
@@ -380,15 +349,16 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
       at::mm_out(out, dgates[d].view({N * B, 4 * H}).t(), h_prev[d]);
     });
     auto d_bias = dgates.sum({1, 2});  // [2, 4H]
-    // Back to [B, N, 8H] in input frame order, for the input projection's grads.
-    auto dproj = torch::empty({B, N, 8 * H}, dy.options());
-    dproj.narrow(2, 0, 4 * H).copy_(dgates[0].transpose(0, 1));
-    dproj.narrow(2, 4 * H, 4 * H).copy_(permute_frames(dgates[1].transpose(0, 1), index));
-    auto dproj2 = dproj.view({B * N, 8 * H});
-    auto d_w_ih = threaded_mm(dproj2.t(), x.view({B * N, I}));  // [8H, I]
+    // The input projections' grads per direction, in the direction's frame order (x_f, x_b).
+    auto dg_f = dgates[0].view({N * B, 4 * H}), dg_b = dgates[1].view({N * B, 4 * H});
+    auto d_w_ih_f = threaded_mm(dg_f.t(), x_f.view({N * B, I}));  // [4H, I]
+    auto d_w_ih_b = threaded_mm(dg_b.t(), x_b.view({N * B, I}));
     Tensor dx;
-    if (ctx->needs_input_grad(0)) dx = threaded_mm(dproj2, w_ih).view({B, N, I});
-    auto d_w_ih_f = d_w_ih.narrow(0, 0, 4 * H), d_w_ih_b = d_w_ih.narrow(0, 4 * H, 4 * H);
+    if (ctx->needs_input_grad(0)) {
+      auto dx_f = threaded_mm(dg_f, w_ih_f).view({N, B, I}).transpose(0, 1);  // [B, N, I]
+      auto dx_b = threaded_mm(dg_b, w_ih_b).view({N, B, I}).transpose(0, 1);
+      dx = dx_f + permute_frames(dx_b, index);  // the reversal is its own inverse
+    }
     // b_ih and b_hh get the same gradient; separate tensors, as autograd may keep them as .grad.
     return {dx,       Tensor(),  d_w_ih_f,  d_w_hh[0],        d_bias[0], d_bias[0].clone(),
             d_w_ih_b, d_w_hh[1], d_bias[1], d_bias[1].clone()};

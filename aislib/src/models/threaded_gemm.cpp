@@ -28,10 +28,16 @@ bool worth_splitting(const Tensor& a, const Tensor& b) {
 
 }  // namespace
 
-Tensor threaded_mm(const Tensor& a, const Tensor& b, const Tensor& bias) {
-  if (!worth_splitting(a, b)) return bias.defined() ? torch::addmm(bias, a, b) : torch::mm(a, b);
+void threaded_mm_out(Tensor& out, const Tensor& a, const Tensor& b, const Tensor& bias) {
+  if (!worth_splitting(a, b)) {
+    if (bias.defined()) {
+      at::addmm_out(out, bias, a, b);
+    } else {
+      at::mm_out(out, a, b);
+    }
+    return;
+  }
   const int64_t m = a.size(0), threads = at::get_num_threads();
-  auto out = torch::empty({m, b.size(1)}, a.options());
   const int64_t chunk = (m + threads - 1) / threads;
   const int64_t rows = (chunk + kRowAlign - 1) / kRowAlign * kRowAlign;
   at::parallel_for(0, m, rows, [&](int64_t begin, int64_t end) {
@@ -46,6 +52,12 @@ Tensor threaded_mm(const Tensor& a, const Tensor& b, const Tensor& bias) {
       at::mm_out(o, a.narrow(0, begin, end - begin), b);
     }
   });
+}
+
+Tensor threaded_mm(const Tensor& a, const Tensor& b, const Tensor& bias) {
+  if (!worth_splitting(a, b)) return bias.defined() ? torch::addmm(bias, a, b) : torch::mm(a, b);
+  auto out = torch::empty({a.size(0), b.size(1)}, a.options());
+  threaded_mm_out(out, a, b, bias);
   return out;
 }
 

@@ -1,5 +1,7 @@
 #include "aislib/train/trainer.h"
 
+#include <fmt/format.h>
+#include <torch/torch.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -11,9 +13,6 @@
 #include <optional>
 #include <sstream>
 #include <thread>
-
-#include <fmt/format.h>
-#include <torch/torch.h>
 
 #include "aislib/core/error.h"
 #include "aislib/core/files.h"
@@ -28,6 +27,7 @@
 #include "aislib/schedules/registry.h"
 #include "aislib/train/distributed.h"
 #include "aislib/train/loss.h"
+#include "aislib/train/optimizer.h"
 
 namespace fs = std::filesystem;
 
@@ -54,7 +54,8 @@ class SignalScope {
   }
 
  private:
-  struct sigaction old_int_ {}, old_term_ {};
+  struct sigaction old_int_ {
+  }, old_term_{};
 };
 
 std::string step_dir_name(int64_t step) { return fmt::format("checkpoints/step_{:08d}", step); }
@@ -128,12 +129,14 @@ std::string save_state_bytes(torch::optim::Optimizer& optimizer, const train::Po
   return os.str();
 }
 
-TrainingState load_state(const std::string& path, torch::optim::Optimizer& optimizer, train::PoseLossImpl& loss) {
+TrainingState load_state(const std::string& path, torch::optim::Optimizer& optimizer,
+                         train::PoseLossImpl& loss) {
   torch::serialize::InputArchive archive;
   try {
     archive.load_from(path);
   } catch (const c10::Error& e) {
-    throw models::CheckpointError("cannot read training state '" + path + "': " + e.what_without_backtrace());
+    throw models::CheckpointError("cannot read training state '" + path +
+                                  "': " + e.what_without_backtrace());
   }
   optimizer.load(archive);
   TrainingState st;
@@ -165,7 +168,8 @@ void verify_state_checksum(const std::string& checkpoint_dir) {
   const std::string path = checkpoint_dir + "/state.pt";
   if (!fs::exists(path + ".fnv1a64")) return;  // saved before checksums
   if (state_checksum(core::read_text_file(path)) != core::read_text_file(path + ".fnv1a64")) {
-    throw models::CheckpointError("training state " + path + ": checksum mismatch: the file is corrupt");
+    throw models::CheckpointError("training state " + path +
+                                  ": checksum mismatch: the file is corrupt");
   }
 }
 
@@ -192,30 +196,6 @@ void truncate_jsonl(const std::string& path, int64_t step) {
   core::write_file_atomic(path, kept);
 }
 
-std::unique_ptr<torch::optim::Optimizer> make_optimizer(const OptimConfig& o, models::ModelImpl& model,
-                                                        train::PoseLossImpl& loss) {
-  // sigma_d gets no weight decay: decay would pull it to 0 and blow up 1 / (2 sigma^2).
-  std::vector<torch::Tensor> weights = model.parameters();
-  std::vector<torch::Tensor> sigmas = loss.sigma_parameters();
-  std::vector<torch::optim::OptimizerParamGroup> groups;
-  if (o.optimizer == "adamw") {
-    auto base = torch::optim::AdamWOptions(o.lr).betas({o.beta1, o.beta2}).weight_decay(o.weight_decay);
-    groups.emplace_back(weights, std::make_unique<torch::optim::AdamWOptions>(base));
-    if (!sigmas.empty()) {
-      groups.emplace_back(sigmas, std::make_unique<torch::optim::AdamWOptions>(
-                                      torch::optim::AdamWOptions(base).weight_decay(0)));
-    }
-    return std::make_unique<torch::optim::AdamW>(std::move(groups), base);
-  }
-  auto base = torch::optim::AdamOptions(o.lr).betas({o.beta1, o.beta2}).weight_decay(o.weight_decay);
-  groups.emplace_back(weights, std::make_unique<torch::optim::AdamOptions>(base));
-  if (!sigmas.empty()) {
-    groups.emplace_back(sigmas, std::make_unique<torch::optim::AdamOptions>(
-                                    torch::optim::AdamOptions(base).weight_decay(0)));
-  }
-  return std::make_unique<torch::optim::Adam>(std::move(groups), base);
-}
-
 void set_lr(torch::optim::Optimizer& optimizer, double lr) {
   for (auto& g : optimizer.param_groups()) g.options().set_lr(lr);
 }
@@ -223,7 +203,8 @@ void set_lr(torch::optim::Optimizer& optimizer, double lr) {
 std::string batch_clip_names(const PreparedData& data, const Batch& b) {
   std::string out;
   for (size_t i = 0; i < b.clips.size(); ++i) {
-    out += (out.empty() ? "" : ", ") + data.clips[b.clips[i]].name + "@" + std::to_string(b.starts[i]);
+    out +=
+        (out.empty() ? "" : ", ") + data.clips[b.clips[i]].name + "@" + std::to_string(b.starts[i]);
   }
   return out;
 }
@@ -235,7 +216,8 @@ double learning_rate(const OptimConfig& o, int64_t step, int64_t total) {
     return o.lr * static_cast<double>(step + 1) / static_cast<double>(o.warmup_steps);
   }
   if (o.lr_schedule == "constant") return o.lr;
-  if (o.lr_schedule == "step") return o.lr * std::pow(o.step_gamma, static_cast<double>(step / o.step_every));
+  if (o.lr_schedule == "step")
+    return o.lr * std::pow(o.step_gamma, static_cast<double>(step / o.step_every));
   const double span = std::max<double>(1.0, static_cast<double>(total - o.warmup_steps));
   const double progress = std::clamp(static_cast<double>(step - o.warmup_steps) / span, 0.0, 1.0);
   const double min_lr = o.lr * o.min_lr_ratio;
@@ -243,7 +225,8 @@ double learning_rate(const OptimConfig& o, int64_t step, int64_t total) {
 }
 
 std::string git_revision() {
-  const std::string cmd = std::string("git -C '") + AISLIB_SOURCE_ROOT + "' rev-parse HEAD 2>/dev/null";
+  const std::string cmd =
+      std::string("git -C '") + AISLIB_SOURCE_ROOT + "' rev-parse HEAD 2>/dev/null";
   std::string out;
   if (FILE* p = ::popen(cmd.c_str(), "r")) {
     char buf[128];
@@ -252,7 +235,8 @@ std::string git_revision() {
   }
   while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
   if (out.empty()) return "unknown";
-  const std::string dirty_cmd = std::string("git -C '") + AISLIB_SOURCE_ROOT + "' status --porcelain -uno 2>/dev/null";
+  const std::string dirty_cmd =
+      std::string("git -C '") + AISLIB_SOURCE_ROOT + "' status --porcelain -uno 2>/dev/null";
   if (FILE* p = ::popen(dirty_cmd.c_str(), "r")) {
     char buf[8];
     if (std::fgets(buf, sizeof(buf), p)) out += "-dirty";
@@ -269,20 +253,22 @@ void write_run_metadata(const std::string& run_dir, const RunConfig& config) {
   core::write_file_atomic(run_dir + "/config.yaml", doc.dump() + "\n");
   char host[256] = {0};
   ::gethostname(host, sizeof(host) - 1);
-  nlohmann::json meta = {{"git_revision", git_revision()},
-                         {"seed", config.train.seed},
-                         {"torch_version", fmt::format("{}.{}.{}", TORCH_VERSION_MAJOR, TORCH_VERSION_MINOR,
-                                                       TORCH_VERSION_PATCH)},
-                         {"threads", torch::get_num_threads()},
-                         {"hardware_concurrency", std::thread::hardware_concurrency()},
-                         {"host", host},
-                         {"started", static_cast<int64_t>(std::chrono::duration_cast<std::chrono::seconds>(
-                                                              std::chrono::system_clock::now().time_since_epoch())
-                                                              .count())}};
+  nlohmann::json meta = {
+      {"git_revision", git_revision()},
+      {"seed", config.train.seed},
+      {"torch_version",
+       fmt::format("{}.{}.{}", TORCH_VERSION_MAJOR, TORCH_VERSION_MINOR, TORCH_VERSION_PATCH)},
+      {"threads", torch::get_num_threads()},
+      {"hardware_concurrency", std::thread::hardware_concurrency()},
+      {"host", host},
+      {"started", static_cast<int64_t>(std::chrono::duration_cast<std::chrono::seconds>(
+                                           std::chrono::system_clock::now().time_since_epoch())
+                                           .count())}};
   core::write_file_atomic(run_dir + "/meta.json", meta.dump(2) + "\n");
 }
 
-TrainResult train(const RunConfig& config, const PreparedData& data, const TrainerOptions& options) {
+TrainResult train(const RunConfig& config, const PreparedData& data,
+                  const TrainerOptions& options) {
   const auto& tc = config.train;
   if (options.run_dir.empty()) throw std::invalid_argument("TrainerOptions::run_dir is empty");
   const std::string dir = options.run_dir;
@@ -297,8 +283,10 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   torch::manual_seed(tc.seed);
   auto model = models::build_model(config.model, data.schema);
   train::PoseLossOptions loss_options(data.schema.pose_dim());
-  loss_options.weighting(tc.loss == "l1" ? train::LossWeighting::kNone : train::LossWeighting::kUncertainty);
-  loss_options.frames(tc.loss_frames == "non_keyposes" ? train::LossFrames::kNonKeyposes : train::LossFrames::kAll);
+  loss_options.weighting(tc.loss == "l1" ? train::LossWeighting::kNone
+                                         : train::LossWeighting::kUncertainty);
+  loss_options.frames(tc.loss_frames == "non_keyposes" ? train::LossFrames::kNonKeyposes
+                                                       : train::LossFrames::kAll);
   train::PoseLoss loss(loss_options);
   auto optimizer = make_optimizer(tc.optim, *model, *loss);
   // Data-parallel (distributed.h): every rank starts from rank 0's weights; only rank 0 writes.
@@ -318,8 +306,9 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
     core::log_info("resuming {} from step {}", dir, st.step);
   } else {
     if (fs::exists(last_link)) {
-      throw core::Error(core::ErrorClass::kUsage, "run directory '" + dir +
-                                                      "' already holds a run; pass --resume to continue it");
+      throw core::Error(
+          core::ErrorClass::kUsage,
+          "run directory '" + dir + "' already holds a run; pass --resume to continue it");
     }
     if (writer) fs::remove(metrics_path);
   }
@@ -346,7 +335,8 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
     const std::string state = save_state_bytes(*optimizer, *loss, st);
     nlohmann::json metadata = {{"step", st.step}, {"run", config.name}, {"reason", why}};
     try {
-      models::save_checkpoint(path + "/model.ckpt", *model, config.model, data.schema, &data.normalizer, metadata);
+      models::save_checkpoint(path + "/model.ckpt", *model, config.model, data.schema,
+                              &data.normalizer, metadata);
       core::write_file_atomic(path + "/state.pt", state);
       core::write_file_atomic(path + "/state.pt.fnv1a64", state_checksum(state));
       core::fsync_path(path);
@@ -354,7 +344,8 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
       // A full disk: drop the half-written step (never the one `last` points at) and keep the
       // previous checkpoint as the last good one.
       std::error_code ec;
-      if (!fs::is_symlink(last_link) || fs::read_symlink(last_link).string() != rel) fs::remove_all(path, ec);
+      if (!fs::is_symlink(last_link) || fs::read_symlink(last_link).string() != rel)
+        fs::remove_all(path, ec);
       throw;
     }
     // The previous checkpoint is removed only once `last` points at the new one.
@@ -375,7 +366,8 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   po.first_step = st.step;
   po.last_step = tc.steps;
   if (group != nullptr) {
-    std::tie(po.shard_begin, po.shard_end) = shard_range(tc.batch_size, group->rank(), group->world_size());
+    std::tie(po.shard_begin, po.shard_end) =
+        shard_range(tc.batch_size, group->rank(), group->world_size());
   }
   BatchPipeline pipeline(data, schedule, po);
   core::Progress progress("train " + config.name, tc.steps, "windows", options.quiet || !writer);
@@ -386,56 +378,67 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
   double loss_sum = 0;
   int64_t loss_count = 0;
   while (st.step < tc.steps) {
-    bool stop = g_signal.load() != 0 || (options.stop_after > 0 && steps_here >= options.stop_after);
+    bool stop =
+        g_signal.load() != 0 || (options.stop_after > 0 && steps_here >= options.stop_after);
     if (group != nullptr) stop = group->any(stop);  // all ranks stop at the same step
     if (stop) {
       save(g_signal.load() != 0 ? "signal" : "stop_after");
       result.interrupted = true;
-      core::log_warn("training interrupted at step {}; checkpoint saved in {}", st.step, result.last_checkpoint);
+      core::log_warn("training interrupted at step {}; checkpoint saved in {}", st.step,
+                     result.last_checkpoint);
       break;
     }
     Batch batch = pipeline.next();
     const double lr = learning_rate(tc.optim, st.step, tc.steps);
     set_lr(*optimizer, lr);
     // Dropout draws from torch's generator: seed it per step so that a resumed run matches.
-    torch::manual_seed(schedules::derive_seed(tc.seed, static_cast<uint64_t>(st.step) + (1ull << 40)));
+    torch::manual_seed(
+        schedules::derive_seed(tc.seed, static_cast<uint64_t>(st.step) + (1ull << 40)));
     auto out = model->forward_train(batch.masked, batch.target);
     auto l = loss->forward(out.p_pred, batch.target, batch.masked.valid, batch.masked.keymask);
     double lv = 0;
     // Scaled to this rank's share of the global batch's frames (the identity in one process).
-    l = distributed_loss(l, train::loss_frame_mask(batch.masked.valid, batch.masked.keymask, loss->options.frames()),
-                         &lv);
+    l = distributed_loss(
+        l, train::loss_frame_mask(batch.masked.valid, batch.masked.keymask, loss->options.frames()),
+        &lv);
     if (!std::isfinite(lv)) {
-      throw core::Error(core::ErrorClass::kData,
-                        fmt::format("non-finite loss ({}) at step {} on clips [{}]; last good checkpoint: {}", lv,
-                                    st.step, batch_clip_names(data, batch),
-                                    result.last_checkpoint.empty() ? "none" : result.last_checkpoint));
+      throw core::Error(
+          core::ErrorClass::kData,
+          fmt::format("non-finite loss ({}) at step {} on clips [{}]; last good checkpoint: {}", lv,
+                      st.step, batch_clip_names(data, batch),
+                      result.last_checkpoint.empty() ? "none" : result.last_checkpoint));
     }
-    optimizer->zero_grad();
+    clear_gradients(*optimizer);
     l.backward();
     if (group != nullptr) {
       auto params = model->parameters();
       for (const auto& p : loss->parameters()) params.push_back(p);
       group->all_reduce_gradients(params);
     }
-    if (tc.optim.grad_clip > 0) torch::nn::utils::clip_grad_norm_(model->parameters(), tc.optim.grad_clip);
+    if (tc.optim.grad_clip > 0)
+      torch::nn::utils::clip_grad_norm_(model->parameters(), tc.optim.grad_clip);
     optimizer->step();
     ++st.step;
     ++steps_here;
     loss_sum += lv;
     ++loss_count;
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double wps = elapsed > 0 ? static_cast<double>(steps_here * tc.batch_size) / elapsed : 0;
     if (st.step % tc.log_every == 0 || st.step == tc.steps) {
-      nlohmann::json rec = {{"step", st.step}, {"loss", loss_sum / loss_count}, {"lr", lr},
-                            {"windows_per_s", wps},
-                            {"data_wait_fraction", elapsed > 0 ? (pipeline.wait_seconds() - wait0) / elapsed : 0}};
+      nlohmann::json rec = {
+          {"step", st.step},
+          {"loss", loss_sum / loss_count},
+          {"lr", lr},
+          {"windows_per_s", wps},
+          {"data_wait_fraction", elapsed > 0 ? (pipeline.wait_seconds() - wait0) / elapsed : 0}};
       if (writer) append_jsonl(metrics_path, rec);
       if (options.on_log && writer) options.on_log(rec);
       loss_sum = 0;
       loss_count = 0;
     }
-    progress.update(st.step, fmt::format("loss {:.4f} lr {:.2e}", lv, lr), static_cast<double>(steps_here * tc.batch_size));
+    progress.update(st.step, fmt::format("loss {:.4f} lr {:.2e}", lv, lr),
+                    static_cast<double>(steps_here * tc.batch_size));
     if (st.step % tc.val_every == 0 || st.step == tc.steps) {
       const double v = validate(*model, val);
       const bool improved = v < st.best_val;
@@ -450,20 +453,24 @@ TrainResult train(const RunConfig& config, const PreparedData& data, const Train
       if (options.on_log && writer) options.on_log(rec);
       save("validation");
       if (improved && writer) {
-        models::save_checkpoint(dir + "/best.ckpt", *model, config.model, data.schema, &data.normalizer,
+        models::save_checkpoint(dir + "/best.ckpt", *model, config.model, data.schema,
+                                &data.normalizer,
                                 {{"step", st.step}, {"val_stl1", v}, {"run", config.name}});
       }
       if (tc.early_stop_patience > 0 && st.bad_validations >= tc.early_stop_patience) {
         result.stopped_early = true;
-        core::log_info("early stop at step {}: no improvement in {} validations", st.step, st.bad_validations);
+        core::log_info("early stop at step {}: no improvement in {} validations", st.step,
+                       st.bad_validations);
         break;
       }
     }
   }
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   result.step = st.step;
   result.best_val_stl1 = st.best_val;
-  result.windows_per_second = elapsed > 0 ? static_cast<double>(steps_here * tc.batch_size) / elapsed : 0;
+  result.windows_per_second =
+      elapsed > 0 ? static_cast<double>(steps_here * tc.batch_size) / elapsed : 0;
   result.data_wait_fraction = elapsed > 0 ? (pipeline.wait_seconds() - wait0) / elapsed : 0;
   if (!result.interrupted) {
     result.finished = true;

@@ -13,6 +13,10 @@ namespace aislib::models {
 /// `linear` for that.
 at::Tensor threaded_mm(const at::Tensor& a, const at::Tensor& b, const at::Tensor& bias = {});
 
+/// threaded_mm into `out` [M, N] (contiguous rows), e.g. a slice of a larger buffer.
+void threaded_mm_out(at::Tensor& out, const at::Tensor& a, const at::Tensor& b,
+                     const at::Tensor& bias = {});
+
 /// torch::nn::functional::linear (x [..., in], weight [out, in], bias [out] or undefined ->
 /// [..., out]) with its forward and backward GEMMs threaded by threaded_mm. Same numbers.
 at::Tensor linear(const at::Tensor& x, const at::Tensor& weight, const at::Tensor& bias);
