@@ -9,8 +9,8 @@ jobs="${AISLIB_BUILD_JOBS:-$(nproc)}"
 case "$preset" in
   release) dir="$here/build"; flags=(-DCMAKE_BUILD_TYPE=Release -DAISLIB_BUILD_PYTHON=ON) ;;
   # A unity build: the cost of a Debug ASan object is mostly torch's headers and the template
-  # code they instantiate, which a unity file pays once for several sources (a cold build takes a
-  # third of the time). No precompiled header: its .gch differs per checkout, so ccache would miss.
+  # code they instantiate, which a unity file pays once for several sources (cold: 377 s on 2 cores,
+  # docs/security.md). No precompiled header: its .gch differs per checkout, so ccache would miss.
   asan) dir="$here/build-asan"
         flags=(-DCMAKE_BUILD_TYPE=Debug -DAISLIB_SANITIZE=ON -DAISLIB_BUILD_PYTHON=OFF -DAISLIB_PCH=OFF
                -DCMAKE_UNITY_BUILD=ON -DCMAKE_UNITY_BUILD_BATCH_SIZE=8)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs the C++ tests of the Debug ASan+UBSan build (build-asan/, from `scripts/build.sh asan`).
-# Every test runs except the slow end-to-end ones below, which repeat code paths other tests cover
-# and would take most of CI's time limit under ASan (docs/security.md). Extra arguments go to
+# Every test runs except the slow ones below, which repeat code paths other tests cover and would
+# take much of CI's time limit under ASan (docs/security.md). Extra arguments go to
 # Catch2 (e.g. "[bvh]").
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -14,6 +14,11 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 slow=(
   "SIGKILL mid-run then --resume gives the weights of an uninterrupted run"
   "BVH read -> write -> read round trip for every .bvh under the data folder"
+  # Long runs of code that the first steps already exercise (12-28 s each under ASan):
+  "SLERP beats Zero-V at every gap on the subject-5 windows as in the official figures"
+  "ais run with --list then --task then --collect then --jobs gives one table"
+  "CondMDI learns x0 and its samplers reproduce the conditioning keyposes"
+  "Δ-Interpolator and CITL learn: in-between L1 falls well below its start"
 )
 if [ "$#" -gt 0 ]; then
   exec "$bin" "$@"

@@ -35,7 +35,11 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
   out.test = split.test;
   // Validation clips come out of the training clips, by the same deterministic hash split.
   std::vector<rig::Clip> train_view;
-  for (int i : split.train) train_view.push_back(rig::Clip{clips[i].name});
+  for (int i : split.train) {
+    rig::Clip named;  // the split hashes names only
+    named.name = clips[i].name;
+    train_view.push_back(std::move(named));
+  }
   auto inner = data::split_by_fraction(train_view, val_fraction, split_seed + 1);
   for (int i : inner.train) out.train.push_back(split.train[i]);
   for (int i : inner.test) out.val.push_back(split.train[i]);
