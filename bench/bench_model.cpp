@@ -184,10 +184,7 @@ int main(int argc, char** argv) {
     {
       torch::NoGradGuard g;
       const double diff =
-          (baseline_forward(*model, mb, torch_lstm, unfused) - model->forward(mb).p_pred)
-              .abs()
-              .max()
-              .item<double>();
+          (baseline_forward(*model, mb, torch_lstm, unfused) - model->forward(mb).p_pred).abs().max().item<double>();
       std::cout << fmt::format("max |new - old| forward = {:.3g}\n", diff);
     }
     std::vector<double> ratios, t_new, t_old, cpu_ratios;
@@ -198,9 +195,8 @@ int main(int argc, char** argv) {
       t_old.push_back(b.median_ms);
       ratios.push_back(b.median_ms / a.median_ms);
       cpu_ratios.push_back(b.cpu_median_ms / a.cpu_median_ms);
-      std::cout << fmt::format(
-          "pair {}: new {:.1f} ms (cpu {:.1f}), old ({}) {:.1f} ms (cpu {:.1f})\n", p, a.median_ms,
-          a.cpu_median_ms, compare, b.median_ms, b.cpu_median_ms);
+      std::cout << fmt::format("pair {}: new {:.1f} ms (cpu {:.1f}), old ({}) {:.1f} ms (cpu {:.1f})\n", p,
+                               a.median_ms, a.cpu_median_ms, compare, b.median_ms, b.cpu_median_ms);
     }
     std::sort(ratios.begin(), ratios.end());
     std::sort(cpu_ratios.begin(), cpu_ratios.end());
@@ -212,12 +208,11 @@ int main(int argc, char** argv) {
       std::fclose(f);
     }
     std::cout << fmt::format(
-        "BENCH speedup_vs_{} value={:.4g} unit=ratio cpu_time_ratio={:.4g} new_ms={:.1f} "
-        "old_ms={:.1f} pairs={} "
+        "BENCH speedup_vs_{} value={:.4g} unit=ratio cpu_time_ratio={:.4g} new_ms={:.1f} old_ms={:.1f} pairs={} "
         "threads={} batch={} frames={} load={:.2f}\n",
-        compare, ratios[ratios.size() / 2], cpu_ratios[cpu_ratios.size() / 2],
-        t_new[t_new.size() / 2], t_old[t_old.size() / 2], pairs, torch::get_num_threads(), batch,
-        frames, load);
+        compare, ratios[ratios.size() / 2], cpu_ratios[cpu_ratios.size() / 2], t_new[t_new.size() / 2],
+        t_old[t_old.size() / 2], pairs,
+        torch::get_num_threads(), batch, frames, load);
     return 0;
   }
   const auto f = time_it(warmup, iters, fwd);

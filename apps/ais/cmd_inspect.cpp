@@ -33,8 +33,8 @@ std::string set_str(const std::set<double>& s) {
 
 void print_totals(const std::string& label, const Totals& t) {
   fmt::print("{}: {} clips, {} frames, {:.1f} s, joints {}, D {}, fps {}{}\n", label, t.clips,
-             fmt::group_digits(t.frames), t.seconds, set_str(t.joints), set_str(t.dims),
-             set_str(t.fps), t.keys > 0 ? fmt::format(", {} keyposes", t.keys) : "");
+             fmt::group_digits(t.frames), t.seconds, set_str(t.joints), set_str(t.dims), set_str(t.fps),
+             t.keys > 0 ? fmt::format(", {} keyposes", t.keys) : "");
 }
 
 void run_inspect(const std::vector<std::string>& paths, const std::string& prefer) {
@@ -45,14 +45,13 @@ void run_inspect(const std::vector<std::string>& paths, const std::string& prefe
     const auto clips = aislib::data::load_clips({path}, options);
     Totals sub;
     fmt::print("{}\n", path);
-    fmt::print("  {:<40} {:>8} {:>6} {:>9} {:>7} {:>12} {:>6} {:>9}\n", "clip", "frames", "fps",
-               "duration", "joints", "controllers", "D", "keyposes");
+    fmt::print("  {:<40} {:>8} {:>6} {:>9} {:>7} {:>12} {:>6} {:>9}\n", "clip", "frames", "fps", "duration",
+               "joints", "controllers", "D", "keyposes");
     for (const auto& c : clips) {
       const int joints = c.skeleton ? static_cast<int>(c.skeleton->joint_names.size()) : 0;
       const double secs = static_cast<double>(c.num_frames()) / c.fps;
-      fmt::print("  {:<40} {:>8} {:>6g} {:>8.1f}s {:>7} {:>12} {:>6} {:>9}\n", c.name,
-                 c.num_frames(), c.fps, secs, joints ? std::to_string(joints) : "-",
-                 c.schema.controllers().size(), c.schema.pose_dim(),
+      fmt::print("  {:<40} {:>8} {:>6g} {:>8.1f}s {:>7} {:>12} {:>6} {:>9}\n", c.name, c.num_frames(), c.fps, secs,
+                 joints ? std::to_string(joints) : "-", c.schema.controllers().size(), c.schema.pose_dim(),
                  c.production_keys.empty() ? "-" : std::to_string(c.production_keys.size()));
       for (Totals* t : {&sub, &all}) {
         t->clips++;
@@ -72,16 +71,13 @@ void run_inspect(const std::vector<std::string>& paths, const std::string& prefe
 }  // namespace
 
 void register_inspect(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "inspect", "Print frames, fps, duration, joints, controllers, D and keyposes per clip");
+  auto* cmd = app.add_subcommand("inspect", "Print frames, fps, duration, joints, controllers, D and keyposes per clip");
   auto paths = std::make_shared<std::vector<std::string>>();
   auto prefer = std::make_shared<std::string>("auto");
-  cmd->add_option("paths", *paths,
-                  "Clip files (*.bvh, *.keys.json), folders (searched recursively) or globs")
+  cmd->add_option("paths", *paths, "Clip files (*.bvh, *.keys.json), folders (searched recursively) or globs")
       ->required();
-  cmd->add_option(
-         "--prefer", *prefer,
-         "When X.bvh and X.keys.json sit together: auto (curves, they carry keys), bvh or curves")
+  cmd->add_option("--prefer", *prefer,
+                  "When X.bvh and X.keys.json sit together: auto (curves, they carry keys), bvh or curves")
       ->check(CLI::IsMember({"auto", "bvh", "curves"}));
   cmd->callback([paths, prefer] { run_inspect(*paths, *prefer); });
 }

@@ -27,14 +27,11 @@ std::string relative_path_problem(const std::string& path) {
   std::string::size_type begin = 0;
   while (true) {
     const auto end = path.find('/', begin);
-    const std::string part =
-        path.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
+    const std::string part = path.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
     if (part.empty() || part == "." || part == ".." || part.find('\\') != std::string::npos) {
       return "'" + path +
-             "' is not a relative path of plain names: output paths from a config stay under the "
-             "run "
-             "directory (no '..', empty parts or absolute paths; give other places on the command "
-             "line)";
+             "' is not a relative path of plain names: output paths from a config stay under the run "
+             "directory (no '..', empty parts or absolute paths; give other places on the command line)";
     }
     if (auto problem = path_component_problem(part); !problem.empty()) return problem;
     if (end == std::string::npos) return "";

@@ -39,16 +39,14 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
       const int err = errno;
       ::close(fd);
       ::unlink(tmp.c_str());
-      throw IoError("cannot write '" + path + "': " + std::strerror(err) +
-                    " (the previous file is intact)");
+      throw IoError("cannot write '" + path + "': " + std::strerror(err) + " (the previous file is intact)");
     }
     written += static_cast<size_t>(n);
   }
   if (::fsync(fd) != 0 || ::close(fd) != 0) {
     const int err = errno;
     ::unlink(tmp.c_str());
-    throw IoError("cannot write '" + path + "': " + std::strerror(err) +
-                  " (the previous file is intact)");
+    throw IoError("cannot write '" + path + "': " + std::strerror(err) + " (the previous file is intact)");
   }
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     const int err = errno;

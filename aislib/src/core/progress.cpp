@@ -1,17 +1,17 @@
 #include "aislib/core/progress.h"
 
-#include <fmt/format.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 
+#include <fmt/format.h>
+
 #include "aislib/core/logging.h"
 
 namespace aislib::core {
 
-Progress::Progress(std::string label, int64_t total, std::string unit, bool quiet,
-                   double log_seconds)
+Progress::Progress(std::string label, int64_t total, std::string unit, bool quiet, double log_seconds)
     : label_(std::move(label)),
       unit_(std::move(unit)),
       total_(total),
@@ -42,15 +42,11 @@ void Progress::update(int64_t done, const std::string& text, double rate_count) 
   if (!last && since_print < (tty_ ? 0.25 : log_seconds_)) return;
   last_print_ = now;
   const double elapsed = std::chrono::duration<double>(now - start_).count();
-  const double per_item =
-      done > first_done_ ? elapsed / static_cast<double>(done - first_done_) : NAN;
+  const double per_item = done > first_done_ ? elapsed / static_cast<double>(done - first_done_) : NAN;
   const double eta = per_item * static_cast<double>(total_ - done);
-  const double rate =
-      elapsed > 0
-          ? (rate_count >= 0 ? rate_count : static_cast<double>(done - first_done_)) / elapsed
-          : 0;
-  last_line_ = fmt::format("{} {}/{} {} {:.1f} {}/s ETA {}", label_, done, total_, text, rate,
-                           unit_, format_duration(eta));
+  const double rate = elapsed > 0 ? (rate_count >= 0 ? rate_count : static_cast<double>(done - first_done_)) / elapsed : 0;
+  last_line_ = fmt::format("{} {}/{} {} {:.1f} {}/s ETA {}", label_, done, total_, text, rate, unit_,
+                           format_duration(eta));
   if (tty_) {
     std::fprintf(stderr, "\r%s\033[K", last_line_.c_str());
     std::fflush(stderr);
@@ -63,8 +59,7 @@ void Progress::finish(const std::string& text) {
   if (finished_) return;
   finished_ = true;
   if (quiet_) return;
-  const double elapsed =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   if (tty_ && !last_line_.empty()) std::fputc('\n', stderr);
   log_info("{} done in {} {}", label_, format_duration(elapsed), text);
 }

@@ -100,17 +100,16 @@ void SyntheticStyle::validate(std::vector<std::string>& errors) const {
 }
 
 // One list of the fields, used by both JSON directions.
-#define AISLIB_STYLE_FIELDS(X)                                                                   \
-  X(gap_min)                                                                                     \
-  X(gap_max)                                                                                     \
-  X(long_gap_prob)                                                                               \
-  X(long_gap_mean)                                                                               \
-  X(gap_limit)                                                                                   \
-  X(hold_prob) X(hold_scale) X(hold_drift) X(pose_variation) X(partial_move_prob) X(travel_prob) \
-      X(turn_prob) X(snappiness) X(large_move) X(anticipation_prob) X(anticipation)              \
-          X(overshoot_prob) X(overshoot) X(settle_min) X(settle_max) X(breakdown_prob)           \
-              X(breakdown_min_gap) X(breakdown_arc) X(overlap) X(linear_curve_prob)              \
-                  X(constant_curve_prob) X(linear_key_prob) X(finger_change_prob)                \
+#define AISLIB_STYLE_FIELDS(X)                                                                     \
+  X(gap_min)                                                                                       \
+  X(gap_max)                                                                                       \
+  X(long_gap_prob)                                                                                 \
+  X(long_gap_mean)                                                                                 \
+  X(gap_limit) X(hold_prob) X(hold_scale) X(hold_drift) X(pose_variation) X(partial_move_prob)     \
+      X(travel_prob) X(turn_prob) X(snappiness) X(large_move) X(anticipation_prob) X(anticipation) \
+          X(overshoot_prob) X(overshoot) X(settle_min) X(settle_max) X(breakdown_prob)             \
+              X(breakdown_min_gap) X(breakdown_arc) X(overlap) X(linear_curve_prob)                \
+                  X(constant_curve_prob) X(linear_key_prob) X(finger_change_prob)                  \
                       X(face_change_prob) X(ik_switch_prob) X(face_switch_prob)
 
 nlohmann::json SyntheticStyle::to_json() const {

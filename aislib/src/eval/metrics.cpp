@@ -1,6 +1,7 @@
 #include "aislib/eval/metrics.h"
 
 #include <ATen/Parallel.h>
+
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -121,8 +122,7 @@ torch::Tensor stl1(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
   auto valid = t < len.unsqueeze(1);
   auto key = (keymask.to(dev, torch::kBool) | (t == 0) | (t == last)) & valid;
   if (dev.is_cpu() && (dtype == torch::kFloat || dtype == torch::kDouble)) {
-    return dtype == torch::kFloat ? stl1_cpu<float>(pred, gt, key, len)
-                                  : stl1_cpu<double>(pred, gt, key, len);
+    return dtype == torch::kFloat ? stl1_cpu<float>(pred, gt, key, len) : stl1_cpu<double>(pred, gt, key, len);
   }
   // l(t): the keypose that opens the subsequence frame t belongs to.
   auto prev = std::get<0>(torch::where(key, t, torch::full_like(t, -1)).cummax(1));

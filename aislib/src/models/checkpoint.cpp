@@ -286,9 +286,10 @@ class BudgetAllocator final : public c10::Allocator {
         const std::string path = b->path;
         const size_t limit = b->limit;
         t_budget = nullptr;  // the error message below allocates no tensors, but be safe
-        throw CheckpointError(
-            "checkpoint " + path + ": its model config describes a model larger than the " +
-            std::to_string(limit) + " bytes its tensor data allows (inconsistent checkpoint)");
+        throw CheckpointError("checkpoint " + path +
+                              ": its model config describes a model larger than the " +
+                              std::to_string(limit) +
+                              " bytes its tensor data allows (inconsistent checkpoint)");
       }
       b->left -= n;
     }
@@ -324,10 +325,10 @@ Checkpoint load_parsed(const Parsed& p, const std::string& path) {
     throw CheckpointError("checkpoint " + path + ": " + e.what());
   }
   if (ck.normalizer && ck.normalizer->mean().numel() != ck.schema.pose_dim()) {
-    throw CheckpointError(
-        "checkpoint " + path + ": its normaliser has " +
-        std::to_string(ck.normalizer->mean().numel()) +
-        " values but its rig schema has D = " + std::to_string(ck.schema.pose_dim()));
+    throw CheckpointError("checkpoint " + path + ": its normaliser has " +
+                          std::to_string(ck.normalizer->mean().numel()) +
+                          " values but its rig schema has D = " +
+                          std::to_string(ck.schema.pose_dim()));
   }
   install_budget_allocator();
   {
@@ -444,8 +445,8 @@ void require_pose_dim(const Checkpoint& checkpoint, const std::string& source, i
                       const std::string& what) {
   if (data_dim == checkpoint.schema.pose_dim()) return;
   throw core::DataError("dimension mismatch: " + what + " has D = " + std::to_string(data_dim) +
-                        " but checkpoint " + source +
-                        " was trained on D = " + std::to_string(checkpoint.schema.pose_dim()));
+                        " but checkpoint " + source + " was trained on D = " +
+                        std::to_string(checkpoint.schema.pose_dim()));
 }
 
 void load_weights(const std::string& path, ModelImpl& model) {

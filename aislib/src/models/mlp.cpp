@@ -1,12 +1,12 @@
 #include "aislib/models/mlp.h"
 
+#include "aislib/models/threaded_gemm.h"
+
 #include <torch/nn/functional/dropout.h>
 #include <torch/nn/modules/linear.h>
 
 #include <stdexcept>
 #include <utility>
-
-#include "aislib/models/threaded_gemm.h"
 
 namespace aislib::models {
 namespace {

@@ -1,15 +1,15 @@
 #include "aislib/rig/clip.h"
 
-#include <torch/torch.h>
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <fstream>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
 
 #include "aislib/core/error.h"
 #include "aislib/geometry/kinematics.h"
@@ -26,13 +26,10 @@ bool is_position(io::BvhChannel c) {
 int axis_of(io::BvhChannel c) {
   switch (c) {
     case io::BvhChannel::kXposition:
-    case io::BvhChannel::kXrotation:
-      return 0;
+    case io::BvhChannel::kXrotation: return 0;
     case io::BvhChannel::kYposition:
-    case io::BvhChannel::kYrotation:
-      return 1;
-    default:
-      return 2;
+    case io::BvhChannel::kYrotation: return 1;
+    default: return 2;
   }
 }
 
@@ -60,9 +57,7 @@ std::vector<JointChannels> channel_layout(const io::BvhClip& bvh) {
   return out;
 }
 
-bool has_position(const JointChannels& jc) {
-  return jc.position[0] >= 0 || jc.position[1] >= 0 || jc.position[2] >= 0;
-}
+bool has_position(const JointChannels& jc) { return jc.position[0] >= 0 || jc.position[1] >= 0 || jc.position[2] >= 0; }
 
 /// Completes a partial rotation order ("Z", "ZY") to three axes so that missing axes get angle 0.
 std::string complete_order(const std::string& order) {
@@ -74,8 +69,7 @@ std::string complete_order(const std::string& order) {
 }
 
 void check_finite(const torch::Tensor& t, const std::string& what) {
-  if (!torch::isfinite(t).all().item<bool>())
-    throw core::DataError(what + " holds NaN or Inf values");
+  if (!torch::isfinite(t).all().item<bool>()) throw core::DataError(what + " holds NaN or Inf values");
 }
 
 }  // namespace
@@ -85,8 +79,7 @@ Clip clip_from_bvh(const io::BvhClip& bvh, const std::string& source) {
   if (bvh.num_frames <= 0) throw core::DataError(where + ": clip has no frames");
   const int C = bvh.num_channels();
   const int64_t N = bvh.num_frames;
-  auto motion =
-      torch::from_blob(const_cast<double*>(bvh.motion.data()), {N, C}, torch::kDouble).clone();
+  auto motion = torch::from_blob(const_cast<double*>(bvh.motion.data()), {N, C}, torch::kDouble).clone();
   check_finite(motion, where);
   const auto layout = channel_layout(bvh);
 
@@ -132,8 +125,7 @@ Clip clip_from_bvh(const io::BvhClip& bvh, const std::string& source) {
         angles.select(1, static_cast<int64_t>(k)).copy_(motion.select(1, jc.rotation_columns[k]));
       }
       angles = angles * (kPi / 180.0);
-      parts.push_back(
-          geometry::matrix_to_sixd(geometry::euler_to_matrix(angles, sk.orders.back())));
+      parts.push_back(geometry::matrix_to_sixd(geometry::euler_to_matrix(angles, sk.orders.back())));
     }
     if (!ctrl.attributes.empty()) clip.schema.add_controller(std::move(ctrl));
   }
@@ -141,10 +133,8 @@ Clip clip_from_bvh(const io::BvhClip& bvh, const std::string& source) {
   sk.offsets = torch::tensor(offsets, torch::kDouble).view({J, 3});
   // The root is the first joint whose position channels move (Bandai-Namco's joint_Root is
   // all zero and its Hips carry the motion); else the first joint with position channels.
-  sk.root_joint =
-      moving_position_joint >= 0 ? moving_position_joint : std::max(first_position_joint, 0);
-  if (first_position_joint >= 0)
-    clip.root_controller = clip.schema.find_controller(bvh.joints[sk.root_joint].name);
+  sk.root_joint = moving_position_joint >= 0 ? moving_position_joint : std::max(first_position_joint, 0);
+  if (first_position_joint >= 0) clip.root_controller = clip.schema.find_controller(bvh.joints[sk.root_joint].name);
   clip.pose = parts.empty() ? torch::zeros({N, 0}) : torch::cat(parts, 1).to(torch::kFloat);
   clip.discrete = torch::zeros({N, 0}, torch::kLong);
   clip.skeleton = std::move(sk);
@@ -203,8 +193,7 @@ io::BvhClip clip_to_bvh(const Clip& clip) {
           if (jc.position[a] >= 0) motion.select(1, jc.position[a]).copy_(values.select(1, a));
         }
       } else if (attr.kind == AttributeKind::kRotation) {
-        auto angles = geometry::matrix_to_euler(geometry::sixd_to_matrix(values), sk.orders[j]) *
-                      (180.0 / kPi);
+        auto angles = geometry::matrix_to_euler(geometry::sixd_to_matrix(values), sk.orders[j]) * (180.0 / kPi);
         angles = angles.contiguous();
         make_euler_continuous(angles.data_ptr<double>(), N, 3);
         for (size_t k = 0; k < jc.rotation_columns.size(); ++k) {
@@ -219,8 +208,7 @@ io::BvhClip clip_to_bvh(const Clip& clip) {
 }
 
 torch::Tensor joint_positions(const Clip& clip) {
-  if (!clip.skeleton)
-    throw core::DataError(clip.name + ": clip has no skeleton for forward kinematics");
+  if (!clip.skeleton) throw core::DataError(clip.name + ": clip has no skeleton for forward kinematics");
   const auto& sk = *clip.skeleton;
   const int64_t N = clip.num_frames();
   const int64_t J = static_cast<int64_t>(sk.joint_names.size());
@@ -271,22 +259,17 @@ CurveTarget parse_data_path(const std::string& path) {
 Attribute attribute_for(const CurveTarget& t) {
   if (t.custom) return {t.property, AttributeKind::kScalar};
   if (t.property == "location") return {"translate", AttributeKind::kTranslation};
-  if (t.property == "rotation_quaternion" || t.property == "rotation_euler")
-    return {"rotate", AttributeKind::kRotation};
+  if (t.property == "rotation_quaternion" || t.property == "rotation_euler") return {"rotate", AttributeKind::kRotation};
   if (t.property == "scale") return {"scale", AttributeKind::kScale};
   throw core::DataError("unsupported curve property '" + t.property + "' on bone '" + t.bone + "'");
 }
 
 int attribute_rank(AttributeKind k) {
   switch (k) {
-    case AttributeKind::kTranslation:
-      return 0;
-    case AttributeKind::kRotation:
-      return 1;
-    case AttributeKind::kScale:
-      return 2;
-    default:
-      return 3;
+    case AttributeKind::kTranslation: return 0;
+    case AttributeKind::kRotation: return 1;
+    case AttributeKind::kScale: return 2;
+    default: return 3;
   }
 }
 
@@ -296,16 +279,14 @@ RigSchema schema_from_curves(const io::CurveClip& curves) {
     const auto target = parse_data_path(c.data_path);
     auto attr = attribute_for(target);
     auto& attrs = bones[target.bone];
-    if (std::none_of(attrs.begin(), attrs.end(),
-                     [&](const Attribute& a) { return a.name == attr.name; })) {
+    if (std::none_of(attrs.begin(), attrs.end(), [&](const Attribute& a) { return a.name == attr.name; })) {
       attrs.push_back(attr);
     }
   }
   RigSchema schema;
   for (auto& [bone, attrs] : bones) {
     std::stable_sort(attrs.begin(), attrs.end(), [](const Attribute& a, const Attribute& b) {
-      return attribute_rank(a.kind) < attribute_rank(b.kind) ||
-             (attribute_rank(a.kind) == attribute_rank(b.kind) && a.name < b.name);
+      return attribute_rank(a.kind) < attribute_rank(b.kind) || (attribute_rank(a.kind) == attribute_rank(b.kind) && a.name < b.name);
     });
     schema.add_controller({bone, attrs});
   }
@@ -320,14 +301,12 @@ RigSchema union_schema(const std::vector<RigSchema>& schemas) {
     for (const auto& c : s.controllers()) {
       auto& attrs = bones[c.name];
       for (const auto& a : c.attributes) {
-        auto it = std::find_if(attrs.begin(), attrs.end(),
-                               [&](const Attribute& x) { return x.name == a.name; });
+        auto it = std::find_if(attrs.begin(), attrs.end(), [&](const Attribute& x) { return x.name == a.name; });
         if (it == attrs.end()) {
           attrs.push_back(a);
         } else if (it->kind != a.kind) {
-          throw core::DataError("attribute '" + c.name + "." + a.name + "' is " +
-                                to_string(it->kind) + " in one clip and " + to_string(a.kind) +
-                                " in another");
+          throw core::DataError("attribute '" + c.name + "." + a.name + "' is " + to_string(it->kind) +
+                                " in one clip and " + to_string(a.kind) + " in another");
         } else {
           it->num_states = std::max(it->num_states, a.num_states);
         }
@@ -337,8 +316,7 @@ RigSchema union_schema(const std::vector<RigSchema>& schemas) {
   RigSchema out;
   for (auto& [name, attrs] : bones) {
     std::stable_sort(attrs.begin(), attrs.end(), [](const Attribute& a, const Attribute& b) {
-      return attribute_rank(a.kind) < attribute_rank(b.kind) ||
-             (attribute_rank(a.kind) == attribute_rank(b.kind) && a.name < b.name);
+      return attribute_rank(a.kind) < attribute_rank(b.kind) || (attribute_rank(a.kind) == attribute_rank(b.kind) && a.name < b.name);
     });
     out.add_controller({name, attrs});
   }
@@ -373,16 +351,14 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
   std::map<std::string, int> discrete_index;
   for (const auto& d : clip.schema.discrete_slots()) {
     const auto& ctrl = clip.schema.controllers()[d.controller];
-    discrete_index["pose.bones[\"" + ctrl.name + "\"][\"" + ctrl.attributes[d.attribute].name +
-                   "\"]"] = d.index;
+    discrete_index["pose.bones[\"" + ctrl.name + "\"][\"" + ctrl.attributes[d.attribute].name + "\"]"] = d.index;
   }
   clip.discrete = torch::zeros({N, clip.schema.discrete_dim()}, torch::kLong);
   auto discrete = clip.discrete.accessor<int64_t, 2>();
   for (const auto& c : curves.curves) {
     if (auto it = discrete_index.find(c.data_path); it != discrete_index.end()) {
       for (int64_t f = 0; f < N; ++f) {
-        discrete[f][it->second] =
-            std::llround(c.evaluate(static_cast<double>(curves.frame_start + f)));
+        discrete[f][it->second] = std::llround(c.evaluate(static_cast<double>(curves.frame_start + f)));
       }
       continue;
     }
@@ -390,13 +366,12 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
     const auto attr = attribute_for(t);
     const int ci = clip.schema.find_controller(t.bone);
     if (ci < 0) {
-      throw core::DataError(curves.source + ": curve '" + c.data_path + "' animates controller '" +
-                            t.bone + "' which the rig schema does not have");
+      throw core::DataError(curves.source + ": curve '" + c.data_path + "' animates controller '" + t.bone +
+                            "' which the rig schema does not have");
     }
     const auto& s = clip.schema.slice(t.bone, attr.name);
     std::vector<double> values(N);
-    for (int64_t f = 0; f < N; ++f)
-      values[f] = c.evaluate(static_cast<double>(curves.frame_start + f));
+    for (int64_t f = 0; f < N; ++f) values[f] = c.evaluate(static_cast<double>(curves.frame_start + f));
     if (attr.kind == AttributeKind::kRotation) {
       const bool euler = t.property == "rotation_euler";
       auto& q = rotation_values[s.offset];
@@ -427,15 +402,13 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
     torch::Tensor sixd;
     auto it = rotation_values.find(s.offset);
     if (it == rotation_values.end()) {
-      sixd = geometry::quat_to_sixd(torch::tensor({1.0, 0.0, 0.0, 0.0}, torch::kDouble))
-                 .expand({N, 6});
+      sixd = geometry::quat_to_sixd(torch::tensor({1.0, 0.0, 0.0, 0.0}, torch::kDouble)).expand({N, 6});
     } else {
       auto q = torch::tensor(it->second, torch::kDouble).view({N, 4});
       if (rotation_is_euler[s.offset]) {
         // Blender's XYZ mode applies X first: R = Rz(z) Ry(y) Rx(x), i.e. our "ZYX" on (z, y, x).
         auto xyz = q.narrow(1, 0, 3);
-        sixd = geometry::matrix_to_sixd(
-            geometry::euler_to_matrix(xyz.flip({1}), geometry::EulerOrder::kZYX));
+        sixd = geometry::matrix_to_sixd(geometry::euler_to_matrix(xyz.flip({1}), geometry::EulerOrder::kZYX));
       } else {
         sixd = geometry::quat_to_sixd(geometry::quat_normalize(q));
       }
@@ -449,13 +422,11 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
   // a translation (controllers are sorted by name, so a rig without "Root" gets an arbitrary one).
   for (int c = 0; c < static_cast<int>(clip.schema.controllers().size()); ++c) {
     const auto& ctrl = clip.schema.controllers()[c];
-    const bool translates =
-        std::any_of(ctrl.attributes.begin(), ctrl.attributes.end(),
-                    [](const Attribute& a) { return a.kind == AttributeKind::kTranslation; });
+    const bool translates = std::any_of(ctrl.attributes.begin(), ctrl.attributes.end(),
+                                        [](const Attribute& a) { return a.kind == AttributeKind::kTranslation; });
     if (!translates) continue;
     std::string lower = ctrl.name;
-    std::transform(lower.begin(), lower.end(), lower.begin(),
-                   [](unsigned char ch) { return std::tolower(ch); });
+    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char ch) { return std::tolower(ch); });
     if (lower == "root") {
       clip.root_controller = c;
       break;
@@ -468,16 +439,15 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
 // ---------------------------------------------------------------------------------------------
 // Normalisation
 
-Normalizer Normalizer::fit(const std::vector<torch::Tensor>& training_poses,
-                           const RigSchema& schema, double min_std) {
-  if (training_poses.empty())
-    throw core::DataError("cannot fit normalisation statistics on no clips");
+Normalizer Normalizer::fit(const std::vector<torch::Tensor>& training_poses, const RigSchema& schema,
+                           double min_std) {
+  if (training_poses.empty()) throw core::DataError("cannot fit normalisation statistics on no clips");
   const int D = schema.pose_dim();
   std::vector<torch::Tensor> flat;
   for (const auto& p : training_poses) {
     if (p.size(-1) != D) {
-      throw core::DataError("pose dimension " + std::to_string(p.size(-1)) +
-                            " does not match the rig's D = " + std::to_string(D));
+      throw core::DataError("pose dimension " + std::to_string(p.size(-1)) + " does not match the rig's D = " +
+                            std::to_string(D));
     }
     flat.push_back(p.reshape({-1, D}).to(torch::kDouble));
   }
@@ -513,11 +483,9 @@ Normalizer Normalizer::from_json(const nlohmann::json& j) {
   Normalizer n;
   auto mean = j.at("mean").get<std::vector<double>>();
   auto scale = j.at("scale").get<std::vector<double>>();
-  if (mean.size() != scale.size())
-    throw core::DataError("normaliser mean and scale differ in length");
+  if (mean.size() != scale.size()) throw core::DataError("normaliser mean and scale differ in length");
   for (double s : scale) {
-    if (!(s > 0) || !std::isfinite(s))
-      throw core::DataError("normaliser scale must be positive and finite");
+    if (!(s > 0) || !std::isfinite(s)) throw core::DataError("normaliser scale must be positive and finite");
   }
   for (double m : mean) {
     if (!std::isfinite(m)) throw core::DataError("normaliser mean must be finite");
@@ -541,8 +509,7 @@ Normalizer Normalizer::load(const std::string& path) {
   }
 }
 
-torch::Tensor make_root_relative(const torch::Tensor& pose, const RigSchema& schema,
-                                 int root_controller) {
+torch::Tensor make_root_relative(const torch::Tensor& pose, const RigSchema& schema, int root_controller) {
   if (root_controller < 0) return pose;
   const auto& ctrl = schema.controllers().at(root_controller);
   auto out = pose.clone();

@@ -1,10 +1,10 @@
 #include "aislib/rig/masking.h"
 
+#include "aislib/core/error.h"
+
 #include <torch/torch.h>
 
 #include <stdexcept>
-
-#include "aislib/core/error.h"
 
 namespace aislib::rig {
 

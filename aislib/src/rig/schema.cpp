@@ -1,8 +1,8 @@
 #include "aislib/rig/schema.h"
 
 #include <algorithm>
-#include <limits>
 #include <nlohmann/json.hpp>
+#include <limits>
 #include <set>
 #include <stdexcept>
 
@@ -209,11 +209,10 @@ namespace {
 /// A JSON integer that fits an int; a float such as 1e300 would make get<int>() undefined.
 int json_int(const nlohmann::json& j, const char* what) {
   if (!j.is_number_integer() || j.get<int64_t>() < std::numeric_limits<int>::min() ||
-      (j.is_number_unsigned()
-           ? j.get<uint64_t>() > static_cast<uint64_t>(std::numeric_limits<int>::max())
-           : j.get<int64_t>() > std::numeric_limits<int>::max())) {
-    throw std::invalid_argument(std::string("malformed rig schema: ") + what +
-                                " must be an integer, got " + j.dump());
+      (j.is_number_unsigned() ? j.get<uint64_t>() > static_cast<uint64_t>(std::numeric_limits<int>::max())
+                              : j.get<int64_t>() > std::numeric_limits<int>::max())) {
+    throw std::invalid_argument(std::string("malformed rig schema: ") + what + " must be an integer, got " +
+                                j.dump());
   }
   return static_cast<int>(j.get<int64_t>());
 }

@@ -6,8 +6,8 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 
-#include "aislib/config/paths.h"
 #include "aislib/core/error.h"
+#include "aislib/config/paths.h"
 #include "aislib/models/builder.h"
 
 namespace fs = std::filesystem;
@@ -37,8 +37,7 @@ DataConfig read_data(Section s) {
   c.test_pattern = s.string("test_pattern", c.test_pattern);
   c.val_fraction = s.number("val_fraction", c.val_fraction, Bounds<double>::half_open(0.0, 1.0));
   c.split_seed = static_cast<uint64_t>(s.integer("split_seed", 0, Bounds<int64_t>::at_least(0)));
-  if (c.source == "files" && c.paths.empty())
-    s.report("paths", "data.source is 'files' but no paths are given");
+  if (c.source == "files" && c.paths.empty()) s.report("paths", "data.source is 'files' but no paths are given");
   s.finish();
   return c;
 }
@@ -51,19 +50,14 @@ TrainConfig read_train(Section s) {
   c.optim.optimizer = o.choice("optimizer", c.optim.optimizer, {"adam", "adamw"}, "optimizer");
   c.optim.lr = o.number("lr", c.optim.lr, Bounds<double>{0.0, 10.0, false});
   if (o.has("lr") && c.optim.lr <= 0) o.report("lr", "must be > 0");
-  c.optim.weight_decay =
-      o.number("weight_decay", c.optim.weight_decay, Bounds<double>::at_least(0.0));
+  c.optim.weight_decay = o.number("weight_decay", c.optim.weight_decay, Bounds<double>::at_least(0.0));
   c.optim.beta1 = o.number("beta1", c.optim.beta1, Bounds<double>::half_open(0.0, 1.0));
   c.optim.beta2 = o.number("beta2", c.optim.beta2, Bounds<double>::half_open(0.0, 1.0));
-  c.optim.warmup_steps =
-      o.integer("warmup_steps", c.optim.warmup_steps, Bounds<int64_t>::at_least(0));
-  c.optim.lr_schedule =
-      o.choice("lr_schedule", c.optim.lr_schedule, {"cosine", "step", "constant"}, "lr schedule");
+  c.optim.warmup_steps = o.integer("warmup_steps", c.optim.warmup_steps, Bounds<int64_t>::at_least(0));
+  c.optim.lr_schedule = o.choice("lr_schedule", c.optim.lr_schedule, {"cosine", "step", "constant"}, "lr schedule");
   c.optim.step_every = o.integer("step_every", c.optim.step_every, Bounds<int64_t>::at_least(1));
-  c.optim.step_gamma =
-      o.number("step_gamma", c.optim.step_gamma, Bounds<double>::between(0.0, 1.0));
-  c.optim.min_lr_ratio =
-      o.number("min_lr_ratio", c.optim.min_lr_ratio, Bounds<double>::between(0.0, 1.0));
+  c.optim.step_gamma = o.number("step_gamma", c.optim.step_gamma, Bounds<double>::between(0.0, 1.0));
+  c.optim.min_lr_ratio = o.number("min_lr_ratio", c.optim.min_lr_ratio, Bounds<double>::between(0.0, 1.0));
   c.optim.grad_clip = o.number("grad_clip", c.optim.grad_clip, Bounds<double>::at_least(0.0));
   o.finish();
   c.loss = s.choice("loss", c.loss, {"uncertainty", "l1"}, "loss");
@@ -107,9 +101,7 @@ YAML::Node merge(const YAML::Node& base, const YAML::Node& over) {
 }
 
 YAML::Node load_with_defaults(const std::string& path, int depth) {
-  if (depth > 16)
-    throw core::Error(core::ErrorClass::kConfig,
-                      path + ": defaults nested deeper than 16 files (a cycle?)");
+  if (depth > 16) throw core::Error(core::ErrorClass::kConfig, path + ": defaults nested deeper than 16 files (a cycle?)");
   YAML::Node node;
   try {
     node = YAML::Load(core::read_text_file(path));
@@ -145,14 +137,10 @@ schedules::ScheduleOptions read_schedule_options(Section s) {
   o.lafan1_context = s.integer("lafan1_context", o.lafan1_context, Bounds<int64_t>::at_least(1));
   Section d = s.section("dba");
   o.dba.sigma0 = d.number("sigma0", o.dba.sigma0, Bounds<double>{0.01, 1000.0, false});
-  o.dba.num_scales =
-      static_cast<int>(d.integer("num_scales", o.dba.num_scales, Bounds<int64_t>::between(1, 64)));
-  o.dba.min_scales =
-      static_cast<int>(d.integer("min_scales", o.dba.min_scales, Bounds<int64_t>::between(1, 64)));
-  o.dba.rest_threshold =
-      d.number("rest_threshold", o.dba.rest_threshold, Bounds<double>::at_least(0.0));
-  o.dba.track_radius =
-      d.number("track_radius", o.dba.track_radius, Bounds<double>{0.0, 1000.0, false});
+  o.dba.num_scales = static_cast<int>(d.integer("num_scales", o.dba.num_scales, Bounds<int64_t>::between(1, 64)));
+  o.dba.min_scales = static_cast<int>(d.integer("min_scales", o.dba.min_scales, Bounds<int64_t>::between(1, 64)));
+  o.dba.rest_threshold = d.number("rest_threshold", o.dba.rest_threshold, Bounds<double>::at_least(0.0));
+  o.dba.track_radius = d.number("track_radius", o.dba.track_radius, Bounds<double>{0.0, 1000.0, false});
   o.dba.min_gap = d.integer("min_gap", o.dba.min_gap, Bounds<int64_t>::at_least(1));
   d.finish();
   s.finish();
@@ -179,8 +167,7 @@ RunConfig read_run_config(const config::Document& doc, const std::vector<std::st
   config::Diagnostics diag;
   Section root = doc.root(diag);
   RunConfig c;
-  c.name = config::path_component(root, "name", c.name,
-                                  /*nested=*/true);  // the default run directory is runs/<name>
+  c.name = config::path_component(root, "name", c.name, /*nested=*/true);  // the default run directory is runs/<name>
   for (const auto& key : allow) root.allow(key);
   root.allow("defaults");
   c.data = read_data(root.section("data"));
@@ -192,14 +179,12 @@ RunConfig read_run_config(const config::Document& doc, const std::vector<std::st
   // Resolve data paths against the config file's folder.
   if (!root.base_dir().empty()) {
     auto resolve = [&](std::string& p) {
-      if (!p.empty() && !fs::path(p).is_absolute())
-        p = (fs::path(root.base_dir()) / p).lexically_normal().string();
+      if (!p.empty() && !fs::path(p).is_absolute()) p = (fs::path(root.base_dir()) / p).lexically_normal().string();
     };
     for (auto& p : c.data.paths) resolve(p);
     resolve(c.eval.lafan1_folder);
   }
-  if (c.eval.lafan1_folder.empty() && !c.data.paths.empty())
-    c.eval.lafan1_folder = c.data.paths.front();
+  if (c.eval.lafan1_folder.empty() && !c.data.paths.empty()) c.eval.lafan1_folder = c.data.paths.front();
   diag.throw_if_any(doc.source());
   return c;
 }
@@ -208,8 +193,7 @@ config::Document load_document(const std::string& path, const std::vector<std::s
   YAML::Node node = load_with_defaults(path, 0);
   YAML::Emitter out;
   out << node;
-  auto doc =
-      config::Document::from_string(out.c_str(), path, fs::path(path).parent_path().string());
+  auto doc = config::Document::from_string(out.c_str(), path, fs::path(path).parent_path().string());
   for (const auto& o : overrides) doc.set(o);
   return doc;
 }

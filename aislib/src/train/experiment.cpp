@@ -1,9 +1,7 @@
 #include "aislib/train/experiment.h"
 
-#include <fmt/format.h>
 #include <spawn.h>
 #include <sys/wait.h>
-#include <torch/torch.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,8 +12,11 @@
 #include <set>
 #include <thread>
 
-#include "aislib/config/paths.h"
+#include <fmt/format.h>
+#include <torch/torch.h>
+
 #include "aislib/core/error.h"
+#include "aislib/config/paths.h"
 #include "aislib/core/files.h"
 #include "aislib/core/logging.h"
 #include "aislib/eval/lafan1.h"
@@ -35,10 +36,9 @@ namespace {
 // Variant "name@tag" (the same model on other data, e.g. "citl@lafan1") is reported in row "name".
 std::string row_of(const std::string& variant) { return variant.substr(0, variant.find('@')); }
 
-std::string run_dir_of(const ExperimentOptions& o, const ExperimentSpec& spec,
-                       const std::string& variant, uint64_t seed) {
-  return (fs::path(o.runs_dir) / spec.name / spec.scale / variant / ("seed" + std::to_string(seed)))
-      .string();
+std::string run_dir_of(const ExperimentOptions& o, const ExperimentSpec& spec, const std::string& variant,
+                       uint64_t seed) {
+  return (fs::path(o.runs_dir) / spec.name / spec.scale / variant / ("seed" + std::to_string(seed))).string();
 }
 
 int spawn_and_wait_any(std::vector<pid_t>& running) {
@@ -90,8 +90,7 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
     auto list = scales.strings(name, {});
     if (name == spec.scale) scale_overrides = list;
   }
-  if (!scale_names.empty() &&
-      std::find(scale_names.begin(), scale_names.end(), spec.scale) == scale_names.end()) {
+  if (!scale_names.empty() && std::find(scale_names.begin(), scale_names.end(), spec.scale) == scale_names.end()) {
     std::string known;
     for (const auto& n : scale_names) known += (known.empty() ? "" : ", ") + n;
     ex.report("scale", "unknown scale '" + spec.scale + "' (known: " + known + ")");
@@ -152,8 +151,7 @@ std::vector<EvalSetData> build_eval_sets(const RunConfig& config, const Prepared
     if (name == "lafan1") continue;  // scored by the LaFAN1 protocol, see run_experiment
     const auto kind = schedules::parse_eval_set_kind(name);
     if (kind == schedules::EvalSetKind::kProd &&
-        std::any_of(data.test.begin(), data.test.end(),
-                    [&](int c) { return data.clips[c].production_keys.empty(); })) {
+        std::any_of(data.test.begin(), data.test.end(), [&](int c) { return data.clips[c].production_keys.empty(); })) {
       core::log_warn("some test clips have no production keys: the prod set is left out");
       continue;
     }
@@ -161,22 +159,20 @@ std::vector<EvalSetData> build_eval_sets(const RunConfig& config, const Prepared
     options.dba = config.schedule.dba;
     options.ratio = config.eval.rand_ratio;
     options.seed = config.eval.seed;
-    const auto set =
-        schedules::make_eval_set(kind, data.clips, data.test, &data.normalizer, options);
+    const auto set = schedules::make_eval_set(kind, data.clips, data.test, &data.normalizer, options);
     EvalSetData d;
     d.name = name;
     for (size_t i = 0; i < set.clips.size(); ++i) {
       const auto& clip = data.clips[set.clips[i]];
-      d.sequences.push_back(
-          {clip.name, window_pose(data, set.clips[i], 0, clip.num_frames()), set.keys[i]});
+      d.sequences.push_back({clip.name, window_pose(data, set.clips[i], 0, clip.num_frames()), set.keys[i]});
     }
     out.push_back(std::move(d));
   }
   return out;
 }
 
-SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema,
-                  const EvalSetData& set, int64_t batch_size) {
+SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema, const EvalSetData& set,
+                  int64_t batch_size) {
   eval::EvalOptions options;
   options.batch_size = batch_size;
   return eval::evaluate_sequences(set.sequences, predictor, schema, options);
@@ -192,8 +188,7 @@ eval::Predictor checkpoint_predictor(const std::string& path) {
   };
 }
 
-std::string experiment_run_dir(const ExperimentSpec& spec, const ExperimentOptions& options,
-                               size_t i) {
+std::string experiment_run_dir(const ExperimentSpec& spec, const ExperimentOptions& options, size_t i) {
   const auto& [variant, cfg] = spec.runs.at(i);
   return run_dir_of(options, spec, variant, cfg.train.seed);
 }
@@ -201,9 +196,8 @@ std::string experiment_run_dir(const ExperimentSpec& spec, const ExperimentOptio
 ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentOptions& options) {
   // --task I: one run only (a Slurm array task), no baselines and no table.
   if (options.task >= static_cast<int>(spec_in.runs.size())) {
-    throw core::Error(core::ErrorClass::kUsage,
-                      fmt::format("task {} is out of range: the experiment has {} runs (0-{})",
-                                  options.task, spec_in.runs.size(), spec_in.runs.size() - 1));
+    throw core::Error(core::ErrorClass::kUsage, fmt::format("task {} is out of range: the experiment has {} runs (0-{})",
+                                                            options.task, spec_in.runs.size(), spec_in.runs.size() - 1));
   }
   ExperimentSpec task_spec;
   if (options.task >= 0) {
@@ -241,26 +235,22 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
       child_cfg.train.threads = std::max(1, hw / jobs);
       fs::create_directories(dir);
       const std::string cfg_path = dir + "/config.yaml";
-      core::write_file_atomic(
-          cfg_path, config::Document::from_string(to_json(child_cfg).dump()).dump() + "\n");
+      core::write_file_atomic(cfg_path, config::Document::from_string(to_json(child_cfg).dump()).dump() + "\n");
       while (static_cast<int>(running.size()) >= jobs) failures += spawn_and_wait_any(running) != 0;
-      std::vector<std::string> args = {options.ais_binary, "train", "--config", cfg_path,
-                                       "--run-dir",        dir,     "--resume", "--quiet"};
+      std::vector<std::string> args = {options.ais_binary, "train", "--config", cfg_path, "--run-dir", dir,
+                                       "--resume", "--quiet"};
       std::vector<char*> argv;
       for (auto& a : args) argv.push_back(a.data());
       argv.push_back(nullptr);
       pid_t pid = 0;
-      if (posix_spawn(&pid, options.ais_binary.c_str(), nullptr, nullptr, argv.data(), environ) !=
-          0) {
+      if (posix_spawn(&pid, options.ais_binary.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
         throw core::Error(core::ErrorClass::kGeneric, "cannot start '" + options.ais_binary + "'");
       }
       core::log_info("{}: training in process {}", cfg.name, pid);
       running.push_back(pid);
     }
     while (!running.empty()) failures += spawn_and_wait_any(running) != 0;
-    if (failures > 0)
-      throw core::Error(core::ErrorClass::kGeneric,
-                        fmt::format("{} training run(s) failed", failures));
+    if (failures > 0) throw core::Error(core::ErrorClass::kGeneric, fmt::format("{} training run(s) failed", failures));
   }
 
   // Data is prepared once per distinct data section.
@@ -272,11 +262,9 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
     if (!slot) slot = std::make_shared<PreparedData>(load_training_data(cfg));
     return slot;
   };
-  auto sets_for = [&](const RunConfig& cfg,
-                      const PreparedData& data) -> const std::vector<EvalSetData>& {
+  auto sets_for = [&](const RunConfig& cfg, const PreparedData& data) -> const std::vector<EvalSetData>& {
     const auto j = to_json(cfg);
-    const std::string key =
-        j.at("data").dump() + j.at("eval").dump() + j.at("schedule").at("dba").dump();
+    const std::string key = j.at("data").dump() + j.at("eval").dump() + j.at("schedule").at("dba").dump();
     auto it = set_cache.find(key);
     if (it == set_cache.end()) it = set_cache.emplace(key, build_eval_sets(cfg, data)).first;
     return it->second;
@@ -284,11 +272,9 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
 
   std::map<std::string, std::shared_ptr<eval::Lafan1Benchmark>> lafan1_cache;
   auto lafan1_for = [&](const RunConfig& cfg) -> std::shared_ptr<eval::Lafan1Benchmark> {
-    if (std::find(cfg.eval.sets.begin(), cfg.eval.sets.end(), "lafan1") == cfg.eval.sets.end())
-      return nullptr;
+    if (std::find(cfg.eval.sets.begin(), cfg.eval.sets.end(), "lafan1") == cfg.eval.sets.end()) return nullptr;
     auto& slot = lafan1_cache[cfg.eval.lafan1_folder];
-    if (!slot)
-      slot = std::make_shared<eval::Lafan1Benchmark>(eval::load_lafan1(cfg.eval.lafan1_folder));
+    if (!slot) slot = std::make_shared<eval::Lafan1Benchmark>(eval::load_lafan1(cfg.eval.lafan1_folder));
     result.lafan1_windows = slot->test.size();
     return slot;
   };
@@ -304,11 +290,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
     nlohmann::json gaps = nlohmann::json::array();
     for (const auto& r : eval::evaluate_lafan1(bench, predictor)) {
       result.lafan1[row][r.gap].push_back({r.l2p, r.l2q, r.npss});
-      gaps.push_back({{"gap", r.gap},
-                      {"l2p", r.l2p},
-                      {"l2q", r.l2q},
-                      {"npss", r.npss},
-                      {"windows", r.windows}});
+      gaps.push_back({{"gap", r.gap}, {"l2p", r.l2p}, {"l2q", r.l2q}, {"npss", r.npss}, {"windows", r.windows}});
     }
     if (cache) (*cache)["lafan1"] = gaps;
     return true;
@@ -329,8 +311,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
         to.on_log = [&options, name](const nlohmann::json& j) { options.on_log(name, j); };
       }
       auto tr = train(cfg, *data, to);
-      if (tr.interrupted)
-        throw core::Error(core::ErrorClass::kGeneric, cfg.name + " was interrupted");
+      if (tr.interrupted) throw core::Error(core::ErrorClass::kGeneric, cfg.name + " was interrupted");
     }
     // 2. Evaluate (cached in the run directory).
     const std::string eval_path = dir + "/eval.json";
@@ -353,17 +334,11 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
         const auto start = std::chrono::steady_clock::now();
         const auto s = evaluate(predictor, data->schema, set, cfg.eval.batch_size);
         // Inference time per sequence (e.g. a diffusion sampler's cost), kept beside the scores.
-        const double per_sequence =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() /
-            static_cast<double>(std::max<int64_t>(1, s.sequences));
+        const double per_sequence = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() /
+                                    static_cast<double>(std::max<int64_t>(1, s.sequences));
         core::log_info("{} {}: {:.3f} s per sequence", cfg.name, set.name, per_sequence);
-        ev[set.name] = {{"stl1", s.stl1},
-                        {"npss", s.npss},
-                        {"l1", s.l1},
-                        {"sequences", s.sequences},
-                        {"frames", s.frames},
-                        {"keyposes", s.keyposes},
-                        {"seconds_per_sequence", per_sequence}};
+        ev[set.name] = {{"stl1", s.stl1}, {"npss", s.npss}, {"l1", s.l1}, {"sequences", s.sequences},
+                        {"frames", s.frames}, {"keyposes", s.keyposes}, {"seconds_per_sequence", per_sequence}};
         changed = true;
       }
       SetScore score;
@@ -374,8 +349,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
     }
     if (auto bench = lafan1_for(cfg)) {
       if (!predictor) predictor = checkpoint_predictor(dir + "/best.ckpt");
-      changed |= score_lafan1(
-          row, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), &ev);
+      changed |= score_lafan1(row, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), &ev);
     }
     if (changed) core::write_file_atomic(eval_path, ev.dump(2) + "\n");
     if (cfg.train.seed == spec.runs.front().second.train.seed && !data->val.empty()) {
@@ -383,22 +357,18 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
       const int clip = data->val.front();
       const int64_t len = std::min<int64_t>(cfg.data.eval_window, data->clips[clip].num_frames());
       const auto pose = window_pose(*data, clip, 0, len);
-      const std::string png =
-          (fs::path(options.results_dir) / (spec.name + "_" + variant + "_curves.png")).string();
+      const std::string png = (fs::path(options.results_dir) / (spec.name + "_" + variant + "_curves.png")).string();
       try {
         fs::create_directories(options.results_dir);
-        infer::plot_sequence_curves(
-            dir + "/best.ckpt", pose, schedules::dba_keyposes(pose),
-            variant + ": " + data->clips[clip].name + " (validation, DBA keys)", png);
+        infer::plot_sequence_curves(dir + "/best.ckpt", pose, schedules::dba_keyposes(pose),
+                                    variant + ": " + data->clips[clip].name + " (validation, DBA keys)", png);
       } catch (const std::exception& e) {
         core::log_warn("no curve plot for {}: {}", variant, e.what());
       }
     }
-    if (std::find(result.rows.begin(), result.rows.end(), row) == result.rows.end())
-      result.rows.push_back(row);
+    if (std::find(result.rows.begin(), result.rows.end(), row) == result.rows.end()) result.rows.push_back(row);
     for (const auto& set : sets) {
-      if (std::find(result.sets.begin(), result.sets.end(), set.name) == result.sets.end())
-        result.sets.push_back(set.name);
+      if (std::find(result.sets.begin(), result.sets.end(), set.name) == result.sets.end()) result.sets.push_back(set.name);
     }
   }
   // 3. Classical baselines on the sets of every distinct data + evaluation section (e.g. the
@@ -412,18 +382,13 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
     auto bench = lafan1_for(cfg);
     for (const auto& b : spec.baselines) {
       auto predictor = eval::make_baseline(b);
-      for (const auto& set : sets)
-        result.scores[b][set.name].push_back(
-            evaluate(predictor, data->schema, set, cfg.eval.batch_size));
+      for (const auto& set : sets) result.scores[b][set.name].push_back(evaluate(predictor, data->schema, set, cfg.eval.batch_size));
       if (bench) {
         // Through the pose space like a model: slerp and zero_velocity then equal the benchmark's
         // Interp and Zero-V (keys at frames 9 and 10+n).
-        score_lafan1(b, *bench,
-                     eval::lafan1_from_predictor(predictor, data->schema, data->normalizer),
-                     nullptr);
+        score_lafan1(b, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), nullptr);
       }
-      if (std::find(result.rows.begin(), result.rows.end(), b) == result.rows.end())
-        result.rows.push_back(b);
+      if (std::find(result.rows.begin(), result.rows.end(), b) == result.rows.end()) result.rows.push_back(b);
     }
   }
   result.markdown = format_markdown(result, spec.name + " (" + spec.scale + ")");
@@ -494,8 +459,7 @@ std::string format_markdown(const ExperimentResult& r, const std::string& title)
         }
         const auto values = column(it->second.at(s), npss);
         const auto [m, sd] = mean_std(values);
-        std::string cell =
-            values.size() > 1 ? fmt::format("{:.3f} ± {:.3f}", m, sd) : fmt::format("{:.3f}", m);
+        std::string cell = values.size() > 1 ? fmt::format("{:.3f} ± {:.3f}", m, sd) : fmt::format("{:.3f}", m);
         if (m == best[s + (npss ? "/npss" : "/stl1")]) cell = "**" + cell + "**";
         out += " " + cell + " |";
       }
@@ -555,8 +519,7 @@ std::string format_csv(const ExperimentResult& r) {
       for (bool npss : {false, true}) {
         const auto values = column(it->second.at(s), npss);
         const auto [m, sd] = mean_std(values);
-        out += fmt::format("{},{},{},{:.6f},{:.6f},{}\n", row, s, npss ? "npss" : "stl1", m, sd,
-                           values.size());
+        out += fmt::format("{},{},{},{:.6f},{:.6f},{}\n", row, s, npss ? "npss" : "stl1", m, sd, values.size());
       }
     }
   }
@@ -567,8 +530,7 @@ std::string format_csv(const ExperimentResult& r) {
         std::vector<double> v;
         for (const auto& x : values) v.push_back(x[m]);
         const auto [mean, sd] = mean_std(v);
-        out += fmt::format("{},lafan1_gap{},{},{:.6f},{:.6f},{}\n", row, g, names[m], mean, sd,
-                           v.size());
+        out += fmt::format("{},lafan1_gap{},{},{:.6f},{:.6f},{}\n", row, g, names[m], mean, sd, v.size());
       }
     }
   }

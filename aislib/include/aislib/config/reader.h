@@ -83,8 +83,7 @@ class Section {
   std::string choice(const std::string& key, const std::string& fallback,
                      const std::vector<std::string>& known, const std::string& what = "value");
   /// A list of scalars (a single scalar counts as a one-element list).
-  std::vector<std::string> strings(const std::string& key,
-                                   const std::vector<std::string>& fallback);
+  std::vector<std::string> strings(const std::string& key, const std::vector<std::string>& fallback);
   /// A nested mapping; absent gives an empty section, a non-mapping value an issue.
   Section section(const std::string& key);
 

@@ -11,8 +11,7 @@ namespace aislib::core {
 class Progress {
  public:
   /// `unit` names what is counted for the rate ("steps", "windows").
-  Progress(std::string label, int64_t total, std::string unit, bool quiet = false,
-           double log_seconds = 10.0);
+  Progress(std::string label, int64_t total, std::string unit, bool quiet = false, double log_seconds = 10.0);
   ~Progress();
   /// Reports `done` items and `rate_count` units so far (rate = rate_count / elapsed).
   void update(int64_t done, const std::string& text = "", double rate_count = -1);

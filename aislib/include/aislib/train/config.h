@@ -16,22 +16,20 @@ namespace aislib::train {
 struct DataConfig {
   /// "generated": the production-style generator (data.generator); "files": data.paths.
   std::string source = "generated";
-  /// Files, folders or globs (resolved against the config's folder).
-  std::vector<std::string> paths;
-  std::string prefer = "auto";  ///< see data::LoadOptions::prefer
+  std::vector<std::string> paths;  ///< files, folders or globs (resolved against the config's folder)
+  std::string prefer = "auto";     ///< see data::LoadOptions::prefer
   // Generator (source = generated).
-  double hours = 0.25;    ///< amount of animation to generate
-  int64_t pose_dim = 64;  ///< approximate D of the generated rig
+  double hours = 0.25;        ///< amount of animation to generate
+  int64_t pose_dim = 64;      ///< approximate D of the generated rig
   uint64_t generator_seed = 1;
-  /// A generator style preset (data::SyntheticStyle::preset_names()).
-  std::string style = "studio";
+  std::string style = "studio";  ///< a generator style preset (data::SyntheticStyle::preset_names())
   // Windows and split.
-  int64_t window = 64;          ///< training window length in frames (paper: 224)
-  int64_t eval_window = 64;     ///< evaluation window length
-  int64_t eval_stride = 64;     ///< evaluation windows every this many frames
-  double test_fraction = 0.05;  ///< share of clips held out (paper: 5%)
-  std::string test_pattern;     ///< if set, clips whose name contains it are the test set
-  double val_fraction = 0.05;   ///< share of training clips used for validation
+  int64_t window = 64;         ///< training window length in frames (paper: 224)
+  int64_t eval_window = 64;    ///< evaluation window length
+  int64_t eval_stride = 64;    ///< evaluation windows every this many frames
+  double test_fraction = 0.05; ///< share of clips held out (paper: 5%)
+  std::string test_pattern;    ///< if set, clips whose name contains it are the test set
+  double val_fraction = 0.05;  ///< share of training clips used for validation
   uint64_t split_seed = 0;
 };
 
@@ -41,27 +39,27 @@ struct OptimConfig {
   double weight_decay = 0.0;  ///< never applied to the loss's sigma_d
   double beta1 = 0.9;
   double beta2 = 0.999;
-  int64_t warmup_steps = 100;          ///< linear warm-up from 0
+  int64_t warmup_steps = 100;       ///< linear warm-up from 0
   std::string lr_schedule = "cosine";  ///< cosine | step | constant
-  int64_t step_every = 1000;  ///< step schedule: multiply by step_gamma every this many steps
+  int64_t step_every = 1000;        ///< step schedule: multiply by step_gamma every this many steps
   double step_gamma = 0.1;
-  double min_lr_ratio = 0.01;  ///< cosine decays to lr * min_lr_ratio
-  double grad_clip = 1.0;      ///< max global gradient norm; 0 = off
+  double min_lr_ratio = 0.01;       ///< cosine decays to lr * min_lr_ratio
+  double grad_clip = 1.0;           ///< max global gradient norm; 0 = off
 };
 
 struct TrainConfig {
   int64_t steps = 2000;
   int64_t batch_size = 16;
   OptimConfig optim;
-  std::string loss = "uncertainty";  ///< uncertainty | l1
-  std::string loss_frames = "all";   ///< all | non_keyposes
-  int64_t val_every = 250;           ///< validate (and checkpoint) every this many steps
+  std::string loss = "uncertainty";   ///< uncertainty | l1
+  std::string loss_frames = "all";    ///< all | non_keyposes
+  int64_t val_every = 250;            ///< validate (and checkpoint) every this many steps
   int64_t log_every = 25;
-  int64_t early_stop_patience = 0;  ///< validations without improvement before stopping; 0 = off
+  int64_t early_stop_patience = 0;    ///< validations without improvement before stopping; 0 = off
   uint64_t seed = 0;
-  int64_t workers = 2;   ///< background data-preparation threads
-  int64_t prefetch = 4;  ///< batches prepared ahead
-  int64_t threads = 0;   ///< torch intra-op threads; 0 = all cores
+  int64_t workers = 2;                ///< background data-preparation threads
+  int64_t prefetch = 4;               ///< batches prepared ahead
+  int64_t threads = 0;                ///< torch intra-op threads; 0 = all cores
 };
 
 struct EvalConfig {
@@ -69,8 +67,8 @@ struct EvalConfig {
   /// L2P, L2Q and NPSS at gaps 5/15/30/45 on the subject-5 windows of `lafan1_folder`).
   std::vector<std::string> sets = {"algo", "rand", "prod"};
   std::string lafan1_folder;  ///< "" = the first of data.paths
-  double rand_ratio = 0.9;    ///< the Rand set's masked-frame ratio (paper)
-  uint64_t seed = 1234;       ///< fixed seed of the Rand set
+  double rand_ratio = 0.9;   ///< the Rand set's masked-frame ratio (paper)
+  uint64_t seed = 1234;      ///< fixed seed of the Rand set
   int64_t batch_size = 32;
 };
 
@@ -89,8 +87,7 @@ struct RunConfig {
 RunConfig read_run_config(const config::Document& doc, const std::vector<std::string>& allow = {});
 
 /// Loads a YAML file (following `defaults:` includes), applies "a.b=value" overrides, reads it.
-config::Document load_document(const std::string& path,
-                               const std::vector<std::string>& overrides = {});
+config::Document load_document(const std::string& path, const std::vector<std::string>& overrides = {});
 RunConfig load_run_config(const std::string& path, const std::vector<std::string>& overrides = {});
 
 /// Every field, as JSON (the resolved config written into each run directory).

@@ -40,13 +40,12 @@ struct ExperimentSpec {
   std::vector<std::string> baselines;
   /// The resolved config of every (variant, seed), in order.
   std::vector<std::pair<std::string, RunConfig>> runs;  ///< (variant name, config)
-  std::vector<std::string> base_overrides;              ///< scale + command-line overrides
+  std::vector<std::string> base_overrides;               ///< scale + command-line overrides
 };
 
 /// Reads an experiment file; `overrides` are "a.b=value" (and "scale=NAME"). Every variant's
 /// config is validated here, so a mistake fails before any training starts.
-ExperimentSpec read_experiment(const std::string& path,
-                               const std::vector<std::string>& overrides = {});
+ExperimentSpec read_experiment(const std::string& path, const std::vector<std::string>& overrides = {});
 
 /// One evaluation set: the whole test clips (root-relative, normalised) with their keyposes.
 struct EvalSetData {
@@ -62,8 +61,8 @@ std::vector<EvalSetData> build_eval_sets(const RunConfig& config, const Prepared
 using SetScore = eval::EvalScores;
 
 /// STL1, NPSS and plain L1 of a predictor over an evaluation set (normalised pose space).
-SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema,
-                  const EvalSetData& set, int64_t batch_size = 32);
+SetScore evaluate(const eval::Predictor& predictor, const rig::RigSchema& schema, const EvalSetData& set,
+                  int64_t batch_size = 32);
 
 /// A trained checkpoint as a predictor (eval mode, no grad).
 eval::Predictor checkpoint_predictor(const std::string& path);
@@ -86,8 +85,7 @@ struct ExperimentOptions {
 };
 
 /// The run directory of run i of an experiment (runs_dir/NAME/SCALE/VARIANT/seedS).
-std::string experiment_run_dir(const ExperimentSpec& spec, const ExperimentOptions& options,
-                               size_t i);
+std::string experiment_run_dir(const ExperimentSpec& spec, const ExperimentOptions& options, size_t i);
 
 struct ExperimentResult {
   /// row -> set -> scores over seeds

@@ -52,14 +52,13 @@ std::vector<int64_t> window_keys(const schedules::Schedule& schedule, const rig:
 struct Batch {
   int64_t step = 0;
   rig::MaskedBatch masked;
-  torch::Tensor target;    ///< [B, N, D] ground truth (normalised)
-  std::vector<int> clips;  ///< clip index per sequence
+  torch::Tensor target;       ///< [B, N, D] ground truth (normalised)
+  std::vector<int> clips;     ///< clip index per sequence
   std::vector<int64_t> starts;
 };
 
 /// Pads [L_b, D] sequences and their keyposes into one MaskedBatch.
-Batch collate(const std::vector<torch::Tensor>& poses,
-              const std::vector<std::vector<int64_t>>& keys);
+Batch collate(const std::vector<torch::Tensor>& poses, const std::vector<std::vector<int64_t>>& keys);
 
 /// Batch `step`: windows drawn uniformly over all training windows of `window` frames (a clip
 /// shorter than the window gives one padded sequence), keyposes from `schedule`; the RNG is seeded

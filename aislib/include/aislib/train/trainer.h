@@ -36,9 +36,9 @@ struct TrainResult {
   double best_val_stl1 = 0;
   std::string best_checkpoint;
   std::string last_checkpoint;
-  bool finished = false;  ///< reached train.steps or stopped early
+  bool finished = false;     ///< reached train.steps or stopped early
   bool stopped_early = false;
-  bool interrupted = false;       ///< SIGINT/SIGTERM (a checkpoint was saved)
+  bool interrupted = false;  ///< SIGINT/SIGTERM (a checkpoint was saved)
   double data_wait_fraction = 0;  ///< share of step time spent waiting for data
   double windows_per_second = 0;
 };
