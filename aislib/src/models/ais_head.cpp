@@ -32,9 +32,9 @@ void blend_forward(const float* __restrict a, const float* __restrict s, const f
   }
 }
 
-// The chain rule of blend_forward. kAllOutputs: gradients reach alpha, p_interp and beta too
-// (else only p_pred, as in training); kKeyposes: p_prev and p_next want gradients.
-template <bool kAllOutputs, bool kKeyposes>
+// The chain rule of blend_forward. kGeneral: gradients also reach alpha, p_interp and beta, and
+// go to p_prev and p_next (else only p_pred's, into a, s and b, as in training).
+template <bool kGeneral>
 void blend_backward(const float* __restrict alpha, const float* __restrict beta,
                     const float* __restrict s, const float* __restrict p_prev,
                     const float* __restrict p_next, const float* __restrict g_pred,
@@ -49,7 +49,7 @@ void blend_backward(const float* __restrict alpha, const float* __restrict beta,
     const float gp = g_pred[i];
     float gi = gp * (1.0f - be);
     float ga = 0.0f, gb = gp * (s[i] - pi);
-    if constexpr (kAllOutputs) {
+    if constexpr (kGeneral) {
       gi += g_interp[i];
       ga += g_alpha[i];
       gb += g_beta[i];
@@ -58,7 +58,7 @@ void blend_backward(const float* __restrict alpha, const float* __restrict beta,
     d_a[i] = ga * al * (1.0f - al);
     d_s[i] = gp * be;
     d_b[i] = gb * be * (1.0f - be);
-    if constexpr (kKeyposes) {
+    if constexpr (kGeneral) {
       d_prev[i] = gi * (1.0f - al);
       d_next[i] = gi * al;
     }
@@ -68,8 +68,8 @@ AISLIB_VECTOR_CLONES
 void blend_backward_pred(const float* alpha, const float* beta, const float* s, const float* p_prev,
                          const float* p_next, const float* g_pred, float* d_a, float* d_s,
                          float* d_b, int64_t n) {
-  blend_backward<false, false>(alpha, beta, s, p_prev, p_next, g_pred, nullptr, nullptr, nullptr,
-                               d_a, d_s, d_b, nullptr, nullptr, n);
+  blend_backward<false>(alpha, beta, s, p_prev, p_next, g_pred, nullptr, nullptr, nullptr, d_a, d_s,
+                        d_b, nullptr, nullptr, n);
 }
 
 // The blend as one autograd node with one pass forward and one backward: through torch it is
@@ -123,9 +123,9 @@ class AisBlend : public torch::autograd::Function<AisBlend> {
     const float* gb = g_beta.data_ptr<float>();
     float *dp = d_prev.data_ptr<float>(), *dn = d_next.data_ptr<float>();
     at::parallel_for(0, alpha.numel(), kGrain, [&](int64_t begin, int64_t end) {
-      blend_backward<true, true>(al + begin, be + begin, sd + begin, pp + begin, pn + begin,
-                                 gp + begin, ga + begin, gi + begin, gb + begin, da + begin,
-                                 ds + begin, db + begin, dp + begin, dn + begin, end - begin);
+      blend_backward<true>(al + begin, be + begin, sd + begin, pp + begin, pn + begin, gp + begin,
+                           ga + begin, gi + begin, gb + begin, da + begin, ds + begin, db + begin,
+                           dp + begin, dn + begin, end - begin);
     });
     if (!keyposes) return {d_a, d_s, d_b, Tensor(), Tensor()};
     return {d_a, d_s, d_b, d_prev, d_next};

@@ -55,7 +55,6 @@ void threaded_mm_out(Tensor& out, const Tensor& a, const Tensor& b, const Tensor
 }
 
 Tensor threaded_mm(const Tensor& a, const Tensor& b, const Tensor& bias) {
-  if (!worth_splitting(a, b)) return bias.defined() ? torch::addmm(bias, a, b) : torch::mm(a, b);
   auto out = torch::empty({a.size(0), b.size(1)}, a.options());
   threaded_mm_out(out, a, b, bias);
   return out;

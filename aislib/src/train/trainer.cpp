@@ -54,8 +54,8 @@ class SignalScope {
   }
 
  private:
-  struct sigaction old_int_ {
-  }, old_term_{};
+  struct sigaction old_int_ = {};
+  struct sigaction old_term_ = {};
 };
 
 std::string step_dir_name(int64_t step) { return fmt::format("checkpoints/step_{:08d}", step); }
