@@ -59,6 +59,13 @@ inline double peak_rss_mib() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
+/// Minor page faults of this process so far (fresh pages the allocator handed out or took back).
+inline double minor_faults() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_minflt);
+}
+
 /// Forward FLOPs of the AIS-BiLSTM (multiply-add = 2 FLOPs, GEMMs only): per direction and layer
 /// the input projection 2·T·I_l·4H (I_0 = D+1, I_l = 2H) and the recurrence 2·T·H·4H; the head's
 /// three MLPs 3·(2·T·2H·W + 2·T·W·D), with T = B·N frames.

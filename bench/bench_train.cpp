@@ -9,6 +9,7 @@
 //
 // Output: BENCH lines (see bench_common.h).
 #include <malloc.h>
+#include <torch/csrc/autograd/profiler_legacy.h>
 
 #include <CLI/CLI.hpp>
 #include <filesystem>
@@ -56,7 +57,7 @@ int main(int argc, char** argv) {
   CLI::App app{"End-to-end AIS-BiLSTM training throughput (windows/s) at the paper's shapes"};
   int64_t batch = 16, frames = 224, steps = 8, warmup = 2, threads = 0, workers = 2, pose_dim = 596;
   double hours = 0.1;
-  std::string export_dir;
+  std::string export_dir, trace_path;
   bool no_peak = false, torch_optimizer = false;
   app.add_option("--batch", batch, "windows per step");
   app.add_option("--frames", frames, "frames per window");
@@ -68,9 +69,16 @@ int main(int argc, char** argv) {
   app.add_option("--pose-dim", pose_dim, "approximate D of the generated rig");
   app.add_option("--export", export_dir, "write the prepared clips and DBA keys (.npy) and exit");
   app.add_flag("--no-peak", no_peak, "skip the GEMM peak measurement");
+  app.add_option("--trace", trace_path,
+                 "write torch's op trace (chrome://tracing JSON) of the last warm-up step, which "
+                 "is untimed; bench/trace_summary.py sums it up by op");
   app.add_flag("--torch-optimizer", torch_optimizer,
                "torch::optim::Adam and zero_grad instead of the trainer's fused Adam (an A/B)");
   CLI11_PARSE(app, argc, argv);
+  if (!trace_path.empty() && warmup < 1) {
+    std::fprintf(stderr, "--trace needs --warmup >= 1 (it profiles the last warm-up step)\n");
+    return 2;
+  }
   core::tune_allocator();  // as the ais CLI does
   if (threads > 0) torch::set_num_threads(static_cast<int>(threads));
 
@@ -138,14 +146,20 @@ int main(int argc, char** argv) {
   train::BatchPipeline pipeline(data, schedules::make_schedule(config.schedule), po);
   model->train();
   std::vector<double> step_s;
-  double wait_before = 0, t_start = 0, cpu_start = 0;
+  double wait_before = 0, t_start = 0, cpu_start = 0, faults_start = 0;
   for (int64_t s = 0; s < warmup + steps; ++s) {
     if (s == warmup) {
       t_start = bench::now_s();
       cpu_start = bench::cpu_s();
+      faults_start = bench::minor_faults();
       wait_before = pipeline.wait_seconds();
     }
     const double t0 = bench::now_s();
+    // The last warm-up step: profiled, a step is slower, so it must not be timed.
+    std::unique_ptr<torch::autograd::profiler::RecordProfile> trace;
+    if (s == warmup - 1 && !trace_path.empty()) {
+      trace = std::make_unique<torch::autograd::profiler::RecordProfile>(trace_path);
+    }
     auto b = pipeline.next();
     auto out = model->forward(b.masked);
     auto l = loss->forward(out.p_pred, b.target, b.masked.valid, b.masked.keymask);
@@ -161,6 +175,7 @@ int main(int argc, char** argv) {
   }
   const double elapsed = bench::now_s() - t_start;
   const double cpu = bench::cpu_s() - cpu_start;
+  const double faults = bench::minor_faults() - faults_start;
   const double wait = pipeline.wait_seconds() - wait_before;
   const auto flops = bench::ais_bilstm_flops(
       static_cast<double>(batch), static_cast<double>(frames), static_cast<double>(d), 256, 2, 256);
@@ -173,6 +188,7 @@ int main(int argc, char** argv) {
   bench::report("train_step_median_ms", 1e3 * med, "ms", ctx);
   // Process CPU time per step (all threads, data workers included): less sensitive to load.
   bench::report("train_step_cpu_ms", 1e3 * cpu / static_cast<double>(steps), "ms", ctx);
+  bench::report("train_step_page_faults", faults / static_cast<double>(steps), "faults", ctx);
   bench::report("train_step_gflop", flops.train_step() / 1e9, "GFLOP", ctx);
   const double achieved = flops.train_step() / med / 1e9;
   bench::report("train_step_gflops", achieved, "GFLOP/s", ctx);

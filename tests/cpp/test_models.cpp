@@ -339,8 +339,9 @@ TEST_CASE("a sequence predicts the same alone or padded beside a longer one", "[
 TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same weights",
           "[models]") {
   torch::manual_seed(14);
-  // H = 16 (a multiple of 8) takes the register-blocked recurrent kernels; H = 5 takes BLAS.
-  const int64_t hidden = GENERATE(5, 16);
+  // H = 16 and 24 (multiples of 8) take the panel kernels, 24 with an 8-wide last panel in the
+  // backward product; H = 5 takes BLAS.
+  const int64_t hidden = GENERATE(5, 16, 24);
   INFO("hidden " << hidden);
   const int64_t in = 7, layers = 2;
   models::BiLstmEncoder ours(models::BiLstmEncoderOptions(in).hidden(hidden).layers(layers));
@@ -433,7 +434,7 @@ TEST_CASE("the Bi-LSTM's hand-written backward equals autograd through torch's L
   // Reference: each layer as two torch::nn::LSTM calls (the second on the sequences reversed
   // within their lengths), differentiated by autograd.
   torch::manual_seed(15);
-  const int64_t hidden = GENERATE(5, 16);  // 16: the register-blocked recurrent kernels
+  const int64_t hidden = GENERATE(5, 16, 24);  // 16, 24: the panel kernels (24: an 8-wide panel)
   const int64_t in = 6, layers = 2;
   models::BiLstmEncoder ours(models::BiLstmEncoderOptions(in).hidden(hidden).layers(layers));
   auto lengths_all = torch::tensor({8, 3, 6, 8, 5}, torch::kLong);
@@ -745,8 +746,11 @@ TEST_CASE("the AIS head's fused blend follows the paper's equations, forward and
       models::HeadOptions(hidden, models::PoseLayout::from_schema(schema)).mlp_width(32));
   for (int threads : {1, 2}) {
     at::set_num_threads(threads);
-    for (bool all_outputs : {false, true}) {
-      INFO("threads " << threads << ", loss on every output: " << all_outputs);
+    // 0: a loss on p_pred only (the training case); 1: on p_pred and beta (the other outputs'
+    // gradients undefined); 2: on every output, with gradients into the keyposes.
+    for (int mode : {0, 1, 2}) {
+      const bool all_outputs = mode == 2;
+      INFO("threads " << threads << ", mode " << mode);
       auto batch = ex.batch;
       batch.p_prev = batch.p_prev.clone().requires_grad_(all_outputs);
       batch.p_next = batch.p_next.clone().requires_grad_(all_outputs);
@@ -758,6 +762,7 @@ TEST_CASE("the AIS head's fused blend follows the paper's equations, forward and
         loss = loss + (out.alpha * weights[1]).sum() + (out.p_interp * weights[2]).sum() +
                (out.beta * weights[3]).sum();
       }
+      if (mode == 1) loss = loss + (out.beta * weights[3]).sum();
       const auto inputs = all_outputs ? std::vector<torch::Tensor>{h, batch.p_prev, batch.p_next}
                                       : std::vector<torch::Tensor>{h};
       const auto grads = torch::autograd::grad({loss}, inputs);
@@ -777,6 +782,7 @@ TEST_CASE("the AIS head's fused blend follows the paper's equations, forward and
         ref_loss =
             ref_loss + (alpha * wd[1]).sum() + (p_interp * wd[2]).sum() + (beta * wd[3]).sum();
       }
+      if (mode == 1) ref_loss = ref_loss + (beta * wd[3]).sum();
       const auto ref_inputs =
           all_outputs ? std::vector<torch::Tensor>{hd, pp, pn} : std::vector<torch::Tensor>{hd};
       const auto ref_grads = torch::autograd::grad({ref_loss}, ref_inputs);

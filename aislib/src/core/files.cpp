@@ -39,14 +39,16 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
       const int err = errno;
       ::close(fd);
       ::unlink(tmp.c_str());
-      throw IoError("cannot write '" + path + "': " + std::strerror(err) + " (the previous file is intact)");
+      throw IoError("cannot write '" + path + "': " + std::strerror(err) +
+                    " (the previous file is intact)");
     }
     written += static_cast<size_t>(n);
   }
   if (::fsync(fd) != 0 || ::close(fd) != 0) {
     const int err = errno;
     ::unlink(tmp.c_str());
-    throw IoError("cannot write '" + path + "': " + std::strerror(err) + " (the previous file is intact)");
+    throw IoError("cannot write '" + path + "': " + std::strerror(err) +
+                  " (the previous file is intact)");
   }
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     const int err = errno;
@@ -82,5 +84,9 @@ void tune_allocator() {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
   mallopt(M_TOP_PAD, 64 << 20);
+  // One arena for every thread. A thread's own arena grows in 64 MiB heaps and unmaps a heap as
+  // soon as it is empty, so the step's large buffers came back as fresh pages every step: about
+  // 1,500 page faults per training step, at about 13 us each on these VMs.
+  mallopt(M_ARENA_MAX, 1);
 }
 }  // namespace aislib::core

@@ -89,6 +89,9 @@ class AisBlend : public torch::autograd::Function<AisBlend> {
                     pi + begin, be + begin, pr + begin, end - begin);
     });
     ctx->save_for_backward({alpha, beta, s, p_prev, p_next});
+    // Outputs without a gradient stay undefined in backward: materialised, they would be three
+    // [B, N, D] zero tensors and would send every step down the general path.
+    ctx->set_materialize_grads(false);
     return {alpha, p_interp, beta, p_pred};
   }
 
@@ -160,9 +163,12 @@ ModelOutput AisHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch&
     const int64_t w = la->weight.size(0);
     auto y = mlp_alpha->activate(linear(h, torch::cat({la->weight, ls->weight, lb->weight}),
                                         torch::cat({la->bias, ls->bias, lb->bias})));
-    a = mlp_alpha->forward_tail(y.narrow(-1, 0, w));
-    s = mlp_synth->forward_tail(y.narrow(-1, w, w));
-    b = mlp_beta->forward_tail(y.narrow(-1, 2 * w, w));
+    // split, not three narrows: its backward is one cat of the three gradients, where each
+    // narrow's would zero a [.., 3W] buffer and autograd would add the three up.
+    const auto parts = y.split(w, -1);
+    a = mlp_alpha->forward_tail(parts[0]);
+    s = mlp_synth->forward_tail(parts[1]);
+    b = mlp_beta->forward_tail(parts[2]);
   } else {
     a = mlp_alpha->forward(h);
     s = mlp_synth->forward(h);

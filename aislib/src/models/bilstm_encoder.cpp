@@ -46,118 +46,106 @@ void sgemm_(const char* transa, const char* transb, const int* m, const int* n, 
 }
 
 // Register-blocked kernels for the recurrent products at batch >= 2 with H a multiple of 8. The
-// per-step product is small ([B, H] x [H, 4H]), and OpenBLAS packs all of W_hh (1 MiB) into its
-// own layout on every call; these read W_hh in place, from cache. GCC vector extensions: AVX2
-// registers in the x86-64-v3 clone, pairs of SSE registers in the default one.
+// per-step product is small ([B, H] x [H, 4H] forward, [B, 4H] x [4H, H] backward), and OpenBLAS
+// packs all of W_hh (1 MiB) into its own layout on every call. Here W_hh is packed once per pass
+// into column panels, and each step streams them: no horizontal sums, and each panel is read once
+// per block of 4 batch rows, from cache. GCC vector extensions: AVX2 registers in the x86-64-v3
+// clone, pairs of SSE registers in the default one.
 using Vec8 = float __attribute__((vector_size(32)));
 // Passing Vec8 by value is an ABI question only across translation units; these are internal.
 #pragma GCC diagnostic ignored "-Wpsabi"
+
+constexpr int64_t kPanelWidth = 16;
 
 inline Vec8 load8(const float* p) {
   Vec8 v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-inline float sum8(Vec8 v) {
-  return ((v[0] + v[4]) + (v[1] + v[5])) + ((v[2] + v[6]) + (v[3] + v[7]));
+
+// Column panels of M [rows, cols], M(r, c) = m[r * row_stride + c * col_stride], cols a multiple
+// of 8: panel p holds columns [16p, 16p + 16) of every row, row by row (the last panel may be 8
+// wide), and starts at 16p * rows.
+std::vector<float> pack_panels(const float* m, int64_t rows, int64_t cols, int64_t row_stride,
+                               int64_t col_stride) {
+  std::vector<float> panels(static_cast<size_t>(rows * cols));
+  for (int64_t c0 = 0; c0 < cols; c0 += kPanelWidth) {
+    const int64_t width = std::min(kPanelWidth, cols - c0);
+    float* panel = panels.data() + c0 * rows;
+    for (int64_t r = 0; r < rows; ++r) {
+      for (int64_t c = 0; c < width; ++c) {
+        panel[r * width + c] = m[r * row_stride + (c0 + c) * col_stride];
+      }
+    }
+  }
+  return panels;
 }
 
-// out[b, j] += sum_k h[b, k] w[j, k]: 2 rows of W by 4 rows of h per block, vectorised along k.
+// out[b, c] (+)= sum_r x[b, r] M(r, c) for kRows batch rows and the kVecs * 8 columns of one panel.
+// Always inlined, so that it is compiled for the caller's clone and its accumulators stay in
+// registers.
+template <int kRows, int kVecs>
+[[gnu::always_inline]] inline void panel_block(const float* panel, const float* x, int64_t depth,
+                                               float* out, int64_t out_stride, bool accumulate) {
+  Vec8 acc[kRows][kVecs];
+  for (int r = 0; r < kRows; ++r) {
+    for (int v = 0; v < kVecs; ++v)
+      acc[r][v] = accumulate ? load8(out + r * out_stride + 8 * v) : Vec8{};
+  }
+  for (int64_t i = 0; i < depth; ++i) {
+    Vec8 m[kVecs];
+    for (int v = 0; v < kVecs; ++v) m[v] = load8(panel + (i * kVecs + v) * 8);
+    for (int r = 0; r < kRows; ++r) {
+      const float s = x[r * depth + i];
+      for (int v = 0; v < kVecs; ++v) acc[r][v] += s * m[v];
+    }
+  }
+  for (int r = 0; r < kRows; ++r) {
+    for (int v = 0; v < kVecs; ++v)
+      std::memcpy(out + r * out_stride + 8 * v, &acc[r][v], sizeof(Vec8));
+  }
+}
+
+// out[B, cols] (+)= x[B, depth] M, with M packed by pack_panels(rows = depth).
 AISLIB_VECTOR_CLONES
-void recurrent_kernel(const float* w, const float* h, float* out, int64_t batch, int64_t hidden) {
-  const int64_t k_len = hidden, j_len = 4 * hidden;
-  for (int64_t j = 0; j < j_len; j += 2) {
-    const float* w0 = w + j * k_len;
-    const float* w1 = w0 + k_len;
+void panel_gemm(const float* panels, const float* x, float* out, int64_t batch, int64_t depth,
+                int64_t cols, bool accumulate) {
+  for (int64_t c0 = 0; c0 < cols; c0 += kPanelWidth) {
+    const float* panel = panels + c0 * depth;
+    const bool full = c0 + kPanelWidth <= cols;
     int64_t b = 0;
     for (; b + 4 <= batch; b += 4) {
-      Vec8 a00{}, a01{}, a10{}, a11{}, a20{}, a21{}, a30{}, a31{};
-      const float* h0 = h + b * k_len;
-      for (int64_t k = 0; k < k_len; k += 8) {
-        const Vec8 x0 = load8(w0 + k), x1 = load8(w1 + k);
-        Vec8 y = load8(h0 + k);
-        a00 += y * x0;
-        a01 += y * x1;
-        y = load8(h0 + k_len + k);
-        a10 += y * x0;
-        a11 += y * x1;
-        y = load8(h0 + 2 * k_len + k);
-        a20 += y * x0;
-        a21 += y * x1;
-        y = load8(h0 + 3 * k_len + k);
-        a30 += y * x0;
-        a31 += y * x1;
-      }
-      float* o = out + b * j_len + j;
-      o[0] += sum8(a00);
-      o[1] += sum8(a01);
-      o[j_len] += sum8(a10);
-      o[j_len + 1] += sum8(a11);
-      o[2 * j_len] += sum8(a20);
-      o[2 * j_len + 1] += sum8(a21);
-      o[3 * j_len] += sum8(a30);
-      o[3 * j_len + 1] += sum8(a31);
+      const float* xb = x + b * depth;
+      float* ob = out + b * cols + c0;
+      full ? panel_block<4, 2>(panel, xb, depth, ob, cols, accumulate)
+           : panel_block<4, 1>(panel, xb, depth, ob, cols, accumulate);
     }
     for (; b < batch; ++b) {
-      Vec8 a0{}, a1{};
-      const float* hb = h + b * k_len;
-      for (int64_t k = 0; k < k_len; k += 8) {
-        const Vec8 y = load8(hb + k);
-        a0 += y * load8(w0 + k);
-        a1 += y * load8(w1 + k);
-      }
-      out[b * j_len + j] += sum8(a0);
-      out[b * j_len + j + 1] += sum8(a1);
+      const float* xb = x + b * depth;
+      float* ob = out + b * cols + c0;
+      full ? panel_block<1, 2>(panel, xb, depth, ob, cols, accumulate)
+           : panel_block<1, 1>(panel, xb, depth, ob, cols, accumulate);
     }
   }
 }
 
-// out[b, k] = sum_j g[b, j] w[j, k]: 4 rows of g by 16 columns of W per block, vectorised along k.
-AISLIB_VECTOR_CLONES
-void recurrent_backward_kernel(const float* w, const float* g, float* out, int64_t batch,
-                               int64_t hidden) {
-  const int64_t k_len = hidden, j_len = 4 * hidden;
-  for (int64_t k = 0; k < k_len; k += 16) {
-    const bool two = k + 16 <= k_len;  // else only 8 columns are left
-    int64_t b = 0;
-    for (; b + 4 <= batch; b += 4) {
-      Vec8 a00{}, a01{}, a10{}, a11{}, a20{}, a21{}, a30{}, a31{};
-      const float* g0 = g + b * j_len;
-      for (int64_t j = 0; j < j_len; ++j) {
-        const float* wj = w + j * k_len + k;
-        const Vec8 x0 = load8(wj), x1 = two ? load8(wj + 8) : Vec8{};
-        a00 += g0[j] * x0;
-        a01 += g0[j] * x1;
-        a10 += g0[j_len + j] * x0;
-        a11 += g0[j_len + j] * x1;
-        a20 += g0[2 * j_len + j] * x0;
-        a21 += g0[2 * j_len + j] * x1;
-        a30 += g0[3 * j_len + j] * x0;
-        a31 += g0[3 * j_len + j] * x1;
-      }
-      const Vec8 acc[4][2] = {{a00, a01}, {a10, a11}, {a20, a21}, {a30, a31}};
-      for (int r = 0; r < 4; ++r) {
-        std::memcpy(out + (b + r) * k_len + k, &acc[r][0], sizeof(Vec8));
-        if (two) std::memcpy(out + (b + r) * k_len + k + 8, &acc[r][1], sizeof(Vec8));
-      }
-    }
-    for (; b < batch; ++b) {
-      Vec8 a0{}, a1{};
-      const float* gb = g + b * j_len;
-      for (int64_t j = 0; j < j_len; ++j) {
-        const float* wj = w + j * k_len + k;
-        a0 += gb[j] * load8(wj);
-        if (two) a1 += gb[j] * load8(wj + 8);
-      }
-      std::memcpy(out + b * k_len + k, &a0, sizeof a0);
-      if (two) std::memcpy(out + b * k_len + k + 8, &a1, sizeof a1);
-    }
-  }
+// Whether the recurrent products take the panel kernels (else BLAS on W_hh itself).
+bool use_panels(int64_t batch, int64_t hidden) { return batch >= 2 && hidden % 8 == 0; }
+
+// W_hh [4H, H] packed for the forward product (M = W_hh^T [H, 4H]) or for the backward one
+// (M = W_hh); empty where the step takes BLAS.
+std::vector<float> recurrent_panels(const float* w, int64_t batch, int64_t hidden, bool backward) {
+  if (!use_panels(batch, hidden)) return {};
+  return backward ? pack_panels(w, 4 * hidden, hidden, hidden, 1)
+                  : pack_panels(w, hidden, 4 * hidden, 1, hidden);
 }
 
 // out[B, 4H] += h[B, H] W^T, with W [4H, H] row-major (torch's weight_hh).
-void recurrent_gemm(const float* w, const float* h, float* out, int64_t batch, int64_t hidden) {
-  if (batch >= 2 && hidden % 8 == 0) return recurrent_kernel(w, h, out, batch, hidden);
+void recurrent_gemm(const float* w, const std::vector<float>& panels, const float* h, float* out,
+                    int64_t batch, int64_t hidden) {
+  if (use_panels(batch, hidden)) {
+    return panel_gemm(panels.data(), h, out, batch, hidden, 4 * hidden, /*accumulate=*/true);
+  }
   const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
   const float alpha = 1.0f, beta = 1.0f;
   if (b == 1) {
@@ -168,9 +156,11 @@ void recurrent_gemm(const float* w, const float* h, float* out, int64_t batch, i
 }
 
 // out[B, H] = g[B, 4H] W, with W [4H, H] row-major: the recurrent part of dh_{t-1}.
-void recurrent_gemm_backward(const float* w, const float* g, float* out, int64_t batch,
-                             int64_t hidden) {
-  if (batch >= 2 && hidden % 8 == 0) return recurrent_backward_kernel(w, g, out, batch, hidden);
+void recurrent_gemm_backward(const float* w, const std::vector<float>& panels, const float* g,
+                             float* out, int64_t batch, int64_t hidden) {
+  if (use_panels(batch, hidden)) {
+    return panel_gemm(panels.data(), g, out, batch, 4 * hidden, hidden, /*accumulate=*/false);
+  }
   const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
   const float alpha = 1.0f, beta = 0.0f;
   if (b == 1) {
@@ -294,6 +284,7 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     auto tanh_c = torch::empty({2, N, B, H}, x.options());
     for_both_directions([&](int64_t d) {
       const float* w = w_hh[d].data_ptr<float>();
+      const auto panels = recurrent_panels(w, B, H, /*backward=*/false);
       float* g = gates[d].data_ptr<float>();
       float* hd = h[d].data_ptr<float>();
       float* cd = c[d].data_ptr<float>();
@@ -301,7 +292,7 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
       const int64_t gate_step = B * 4 * H, state_step = B * H;
       for (int64_t t = 0; t < N; ++t) {
         float* g_t = g + t * gate_step;
-        recurrent_gemm(w, hd + t * state_step, g_t, B, H);
+        recurrent_gemm(w, panels, hd + t * state_step, g_t, B, H);
         cell_activations(g_t, cd + t * state_step, cd + (t + 1) * state_step, td + t * state_step,
                          hd + (t + 1) * state_step, B, H);
       }
@@ -332,13 +323,14 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
       const float* cd = c[d].data_ptr<float>();
       const float* dho = dh_out[d].data_ptr<float>();
       const float* w = w_hh[d].data_ptr<float>();
+      const auto panels = recurrent_panels(w, B, H, /*backward=*/true);
       float* dg = dgates[d].data_ptr<float>();
       const int64_t gate_step = B * 4 * H, state_step = B * H;
       for (int64_t t = N - 1; t >= 0; --t) {
         float* dg_t = dg + t * gate_step;
         cell_backward(g + t * gate_step, tc + t * state_step, cd + t * state_step,
                       dho + t * state_step, dh_rec.data(), dc.data(), dg_t, B, H);
-        recurrent_gemm_backward(w, dg_t, dh_rec.data(), B, H);  // dh_{t-1}
+        recurrent_gemm_backward(w, panels, dg_t, dh_rec.data(), B, H);  // dh_{t-1}
       }
     });
     // Weight grads over all frames at once.
@@ -426,6 +418,7 @@ torch::Tensor BiLstmEncoderImpl::forward(const torch::Tensor& s0, const torch::T
       x = torch::cat({fw, permute_frames(bw, index)}, 2);
     }
   }
+  if (lengths.numel() == 0 || lengths.min().item<int64_t>() >= n) return x;  // no padding
   auto valid = torch::arange(n, torch::TensorOptions().dtype(torch::kLong).device(s0.device()))
                    .unsqueeze(0) < lengths.to(torch::kLong).to(s0.device()).unsqueeze(1);
   return torch::where(valid.unsqueeze(2), x, torch::zeros_like(x));

@@ -63,6 +63,8 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
     // At a keypose l(t) = t, so p_prev holds the input keypose itself.
     out.p_pred = torch::where(batch.keymask.unsqueeze(2), batch.p_prev, out.p_pred);
   }
+  // Training windows have no padding: five [B, N, D] selects (and their backward) would copy.
+  if (batch.valid.all().item<bool>()) return out;
   const auto valid3 = batch.valid.unsqueeze(2);
   out.p_pred = zero_padding(out.p_pred, valid3);
   out.alpha = zero_padding(out.alpha, valid3);
