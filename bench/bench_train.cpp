@@ -64,7 +64,8 @@ int main(int argc, char** argv) {
   app.add_option("--steps", steps, "timed steps")->check(CLI::PositiveNumber);
   app.add_option("--warmup", warmup, "untimed steps first");
   app.add_option("--threads", threads, "torch intra-op threads (0: torch's default, all cores)");
-  app.add_option("--workers", workers, "background data threads (the trainer's train.workers)");
+  app.add_option("--workers", workers, "background data threads (the trainer's train.workers)")
+      ->check(CLI::Range(1, 64));
   app.add_option("--hours", hours, "generated training data (production-style, 24 fps)");
   app.add_option("--pose-dim", pose_dim, "approximate D of the generated rig");
   app.add_option("--export", export_dir, "write the prepared clips and DBA keys (.npy) and exit");

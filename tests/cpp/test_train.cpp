@@ -147,6 +147,10 @@ TEST_CASE("training batches depend only on (seed, step), whatever the threads", 
   }
   // The normaliser maps training translations to roughly unit-3σ scale.
   CHECK(data.normalizer.scale().size(0) == data.schema.pose_dim());
+  // No worker: an error, not a next() that waits for ever.
+  po.workers = 0;
+  CHECK_THROWS_WITH(train::BatchPipeline(data, schedule, po),
+                    Catch::Contains("workers must be >= 1, got 0"));
 }
 
 TEST_CASE("SIGKILL mid-run then --resume gives the weights of an uninterrupted run", "[train]") {

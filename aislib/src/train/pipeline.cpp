@@ -1,11 +1,11 @@
 #include "aislib/train/pipeline.h"
 
+#include <torch/torch.h>
+
 #include <algorithm>
 #include <chrono>
 #include <stdexcept>
 #include <string>
-
-#include <torch/torch.h>
 
 #include "aislib/core/error.h"
 #include "aislib/data/dataset.h"
@@ -19,9 +19,10 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
   if (clips.empty()) throw core::DataError("no clips to train on");
   for (const auto& c : clips) {
     if (c.num_frames() < 2) {
-      throw core::DataError("clip '" + c.name + "'" + (c.source.empty() ? "" : " (" + c.source + ")") + " has " +
-                            std::to_string(c.num_frames()) + (c.num_frames() == 1 ? " frame" : " frames") +
-                            ": shorter than the shortest window (2 frames, a keypose at each end)");
+      throw core::DataError(
+          "clip '" + c.name + "'" + (c.source.empty() ? "" : " (" + c.source + ")") + " has " +
+          std::to_string(c.num_frames()) + (c.num_frames() == 1 ? " frame" : " frames") +
+          ": shorter than the shortest window (2 frames, a keypose at each end)");
     }
     if (!(c.schema == clips[0].schema)) {
       throw core::DataError("clip '" + c.name + "' has another rig than '" + clips[0].name +
@@ -52,7 +53,8 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
     const int64_t n = c.num_frames();
     const int64_t len = std::min(window, n);
     for (int64_t s = 0; s + len <= n; s += std::max<int64_t>(1, len / 2)) {
-      stats.push_back(rig::make_root_relative(c.pose.narrow(0, s, len), c.schema, c.root_controller));
+      stats.push_back(
+          rig::make_root_relative(c.pose.narrow(0, s, len), c.schema, c.root_controller));
     }
   }
   out.normalizer = rig::Normalizer::fit(stats, out.schema);
@@ -87,7 +89,8 @@ std::vector<int64_t> window_keys(const schedules::Schedule& schedule, const rig:
   return schedule.select(input, rng);
 }
 
-Batch collate(const std::vector<torch::Tensor>& poses, const std::vector<std::vector<int64_t>>& keys) {
+Batch collate(const std::vector<torch::Tensor>& poses,
+              const std::vector<std::vector<int64_t>>& keys) {
   const int64_t B = static_cast<int64_t>(poses.size());
   int64_t N = 0;
   for (const auto& p : poses) N = std::max(N, p.size(0));
@@ -112,9 +115,10 @@ Batch make_training_batch(const PreparedData& data, const schedules::Schedule& s
                           int64_t shard_begin, int64_t shard_end) {
   if (shard_end < 0) shard_end = batch_size;
   if (shard_begin < 0 || shard_begin >= shard_end || shard_end > batch_size) {
-    throw std::invalid_argument("make_training_batch: shard [" + std::to_string(shard_begin) + ", " +
-                                std::to_string(shard_end) + ") is not a non-empty part of [0, " +
-                                std::to_string(batch_size) + ")");
+    throw std::invalid_argument("make_training_batch: shard [" + std::to_string(shard_begin) +
+                                ", " + std::to_string(shard_end) +
+                                ") is not a non-empty part of [0, " + std::to_string(batch_size) +
+                                ")");
   }
   const uint64_t batch_seed = schedules::derive_seed(seed, static_cast<uint64_t>(step));
   schedules::Rng rng(batch_seed);
@@ -153,8 +157,17 @@ Batch make_training_batch(const PreparedData& data, const schedules::Schedule& s
   return collated;
 }
 
-BatchPipeline::BatchPipeline(const PreparedData& data, schedules::SchedulePtr schedule, PipelineOptions options)
-    : data_(data), schedule_(std::move(schedule)), options_(options), next_step_(options.first_step) {
+BatchPipeline::BatchPipeline(const PreparedData& data, schedules::SchedulePtr schedule,
+                             PipelineOptions options)
+    : data_(data),
+      schedule_(std::move(schedule)),
+      options_(options),
+      next_step_(options.first_step) {
+  // With no worker, next() would wait for ever.
+  if (options_.workers < 1) {
+    throw std::invalid_argument("BatchPipeline: workers must be >= 1, got " +
+                                std::to_string(options_.workers));
+  }
   for (int64_t w = 0; w < options_.workers; ++w) threads_.emplace_back([this, w] { work(w); });
 }
 
@@ -170,15 +183,16 @@ BatchPipeline::~BatchPipeline() {
 
 void BatchPipeline::work(int64_t worker) {
   // Worker w prepares steps first + w, first + w + W, ...; prefetch bounds how far ahead.
-  for (int64_t step = options_.first_step + worker; step < options_.last_step; step += options_.workers) {
+  for (int64_t step = options_.first_step + worker; step < options_.last_step;
+       step += options_.workers) {
     {
       std::unique_lock<std::mutex> lock(mutex_);
       space_.wait(lock, [&] { return stop_ || step < next_step_ + options_.prefetch; });
       if (stop_) return;
     }
     try {
-      Batch b = make_training_batch(data_, *schedule_, step, options_.seed, options_.batch_size, options_.window,
-                                    options_.shard_begin, options_.shard_end);
+      Batch b = make_training_batch(data_, *schedule_, step, options_.seed, options_.batch_size,
+                                    options_.window, options_.shard_begin, options_.shard_end);
       std::lock_guard<std::mutex> lock(mutex_);
       done_.emplace(step, std::move(b));
     } catch (...) {
