@@ -336,13 +336,23 @@ TEST_CASE("a sequence predicts the same alone or padded beside a longer one", "[
   }
 }
 
+// Puts torch's intra-op thread count back when a test that changes it ends, even by REQUIRE.
+struct ThreadsRestored {
+  int previous = torch::get_num_threads();
+  ~ThreadsRestored() { torch::set_num_threads(previous); }
+};
+
 TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same weights",
           "[models]") {
   torch::manual_seed(14);
   // H = 16 and 24 (multiples of 8) take the panel kernels, 24 with an 8-wide last panel in the
   // backward product; H = 5 takes BLAS.
   const int64_t hidden = GENERATE(5, 16, 24);
-  INFO("hidden " << hidden);
+  // 2 threads: the two directions run side by side.
+  const int threads = GENERATE(1, 2);
+  INFO("hidden " << hidden << ", threads " << threads);
+  const ThreadsRestored restore_threads;
+  torch::set_num_threads(threads);
   const int64_t in = 7, layers = 2;
   models::BiLstmEncoder ours(models::BiLstmEncoderOptions(in).hidden(hidden).layers(layers));
   torch::nn::LSTM reference(
@@ -444,7 +454,10 @@ TEST_CASE("the Bi-LSTM's hand-written backward equals autograd through torch's L
   // Batch 1 (the second sequence, the padded one) takes the matrix-vector path; batch 5, one
   // block of 4 rows and a remainder in the kernels.
   const int64_t first = GENERATE(0, 1), batch = first == 0 ? 5 : 1;
-  INFO("hidden " << hidden << ", batch " << batch);
+  const int threads = GENERATE(1, 2);  // 2: the two directions side by side
+  INFO("hidden " << hidden << ", batch " << batch << ", threads " << threads);
+  const ThreadsRestored restore_threads;
+  torch::set_num_threads(threads);
   auto lengths = lengths_all.narrow(0, first, batch);
   auto x0 = x_all.narrow(0, first, batch).contiguous();
   auto weight = weight_all.narrow(0, first, batch);

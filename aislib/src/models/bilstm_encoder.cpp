@@ -256,6 +256,87 @@ void for_both_directions(F&& fn) {
   }
 }
 
+// The layer's frame orders. Direction 0 reads frame t at step t and direction 1 frame index[b, t]
+// (the reversal within each length, its own inverse); both keep time-major [N, B, ...] rows, so
+// each direction's frames are one matrix. Each conversion below is one threaded pass, where
+// torch's transpose, gather and cat took two or three.
+constexpr int64_t kCopyFloats = 1 << 15;  // per chunk of rows: below this, one thread copies
+
+// Runs fn(row) for rows [0, rows) of `width` floats each, in chunks over torch's threads.
+template <typename F>
+void for_rows(int64_t rows, int64_t width, F&& fn) {
+  const int64_t grain = std::max<int64_t>(1, kCopyFloats / std::max<int64_t>(1, width));
+  at::parallel_for(0, rows, grain, [&](int64_t begin, int64_t end) {
+    for (int64_t r = begin; r < end; ++r) fn(r);
+  });
+}
+
+// x [B, N, I] -> both directions' inputs [2, N, B, I].
+Tensor to_direction_order(const Tensor& x, const int64_t* index) {
+  const int64_t B = x.size(0), N = x.size(1), I = x.size(2);
+  const auto xc = x.contiguous();
+  auto out = torch::empty({2, N, B, I}, x.options());
+  const float* src = xc.data_ptr<float>();
+  float* dst = out.data_ptr<float>();
+  const auto bytes = static_cast<size_t>(I) * sizeof(float);
+  for_rows(N * B, 2 * I, [&](int64_t r) {
+    const int64_t t = r / B, b = r % B;
+    std::memcpy(dst + r * I, src + (b * N + t) * I, bytes);
+    std::memcpy(dst + (N * B + r) * I, src + (b * N + index[b * N + t]) * I, bytes);
+  });
+  return out;
+}
+
+// Both directions' states h [2, N + 1, B, H] (h[:, 0] = h_{-1}) -> the layer's output
+// y [B, N, 2H] in input frame order, forward direction first.
+Tensor states_to_output(const Tensor& h, const int64_t* index) {
+  const int64_t N = h.size(1) - 1, B = h.size(2), H = h.size(3);
+  auto y = torch::empty({B, N, 2 * H}, h.options());
+  const float* src = h.data_ptr<float>();
+  float* dst = y.data_ptr<float>();
+  const auto bytes = static_cast<size_t>(H) * sizeof(float);
+  const int64_t direction = (N + 1) * B * H;
+  for_rows(B * N, 2 * H, [&](int64_t r) {
+    const int64_t b = r / N, t = r % N;
+    std::memcpy(dst + r * 2 * H, src + ((t + 1) * B + b) * H, bytes);
+    std::memcpy(dst + r * 2 * H + H, src + direction + ((index[r] + 1) * B + b) * H, bytes);
+  });
+  return y;
+}
+
+// The output's gradient dy [B, N, 2H] -> each direction's [2, N, B, H] in its own step order.
+Tensor output_grad_to_direction_order(const Tensor& dy, const int64_t* index) {
+  const int64_t B = dy.size(0), N = dy.size(1), H = dy.size(2) / 2;
+  const auto dyc = dy.contiguous();
+  auto out = torch::empty({2, N, B, H}, dy.options());
+  const float* src = dyc.data_ptr<float>();
+  float* dst = out.data_ptr<float>();
+  const auto bytes = static_cast<size_t>(H) * sizeof(float);
+  for_rows(N * B, 2 * H, [&](int64_t r) {
+    const int64_t t = r / B, b = r % B;
+    std::memcpy(dst + r * H, src + (b * N + t) * 2 * H, bytes);
+    std::memcpy(dst + (N * B + r) * H, src + (b * N + index[b * N + t]) * 2 * H + H, bytes);
+  });
+  return out;
+}
+
+// dx [B, N, I] from the two directions' input gradients dx_f, dx_b [N, B, I] (step order).
+Tensor input_grad_from_directions(const Tensor& dx_f, const Tensor& dx_b, const int64_t* index) {
+  const int64_t N = dx_f.size(0), B = dx_f.size(1), I = dx_f.size(2);
+  auto dx = torch::empty({B, N, I}, dx_f.options());
+  const float* f = dx_f.data_ptr<float>();
+  const float* r_b = dx_b.data_ptr<float>();
+  float* dst = dx.data_ptr<float>();
+  for_rows(B * N, 3 * I, [&](int64_t r) {
+    const int64_t b = r / N, t = r % N;
+    const float* __restrict a = f + (t * B + b) * I;
+    const float* __restrict c = r_b + (index[r] * B + b) * I;
+    float* __restrict o = dst + r * I;
+    for (int64_t i = 0; i < I; ++i) o[i] = a[i] + c[i];
+  });
+  return dx;
+}
+
 /// One bidirectional layer with a hand-written backward pass: both directions' input projections
 /// for all frames in one GEMM, the two recurrences side by side, and the weight gradients as one
 /// GEMM per weight over all frames. Numerically torch's LSTM cell, step for step.
@@ -266,11 +347,13 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
                                Tensor w_hh_f, Tensor b_ih_f, Tensor b_hh_f, Tensor w_ih_b,
                                Tensor w_hh_b, Tensor b_ih_b, Tensor b_hh_b) {
     const int64_t B = x.size(0), N = x.size(1), I = x.size(2), H = w_hh_f.size(1);
-    // Each direction's input frames in its own time order, time-major: [N, B, I]. The input
+    // Each direction's input frames in its own time order, time-major: [2, N, B, I]. The input
     // projections then write straight into the gate buffer (permuting rows commutes with the
     // GEMM, and x is a quarter of the projections' width).
-    auto x_f = x.transpose(0, 1).contiguous();
-    auto x_b = permute_frames(x, index).transpose(0, 1).contiguous();
+    const auto rev = index.contiguous();
+    const int64_t* rev_ptr = rev.data_ptr<int64_t>();
+    const auto x_dirs = to_direction_order(x, rev_ptr);
+    const auto x_f = x_dirs[0], x_b = x_dirs[1];
     // gates [2, N, B, 4H]: direction-major, so each direction's frames are one matrix.
     auto gates = torch::empty({2, N, B, 4 * H}, x.options());
     {
@@ -297,24 +380,22 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
                          hd + (t + 1) * state_step, B, H);
       }
     });
-    auto out_f = h[0].narrow(0, 1, N).transpose(0, 1);                         // [B, N, H]
-    auto out_b = permute_frames(h[1].narrow(0, 1, N).transpose(0, 1), index);  // [B, N, H]
-    auto y = torch::cat({out_f, out_b}, 2);
-    ctx->save_for_backward({x_f, x_b, index, w_ih_f, w_ih_b, w_hh, gates, h, c, tanh_c});
+    auto y = states_to_output(h, rev_ptr);
+    ctx->save_for_backward({x_dirs, rev, w_ih_f, w_ih_b, w_hh, gates, h, c, tanh_c});
     return {y};
   }
 
   static variable_list backward(AutogradContext* ctx, variable_list grad_outputs) {
     auto saved = ctx->get_saved_variables();
-    const auto &x_f = saved[0], &x_b = saved[1], &index = saved[2], &w_ih_f = saved[3],
-               &w_ih_b = saved[4], &w_hh = saved[5], &gates = saved[6], &h = saved[7],
-               &c = saved[8], &tanh_c = saved[9];
-    const int64_t N = x_f.size(0), B = x_f.size(1), I = x_f.size(2), H = w_hh.size(2);
-    auto dy = grad_outputs[0].contiguous();
+    const auto &x_dirs = saved[0], &rev = saved[1], &w_ih_f = saved[2], &w_ih_b = saved[3],
+               &w_hh = saved[4], &gates = saved[5], &h = saved[6], &c = saved[7],
+               &tanh_c = saved[8];
+    const int64_t N = x_dirs.size(1), B = x_dirs.size(2), I = x_dirs.size(3), H = w_hh.size(2);
+    const int64_t* rev_ptr = rev.data_ptr<int64_t>();
+    const auto x_f = x_dirs[0], x_b = x_dirs[1];
     // Output grads per direction in the direction's own time order: [2, N, B, H].
-    auto dh_out = torch::empty({2, N, B, H}, dy.options());
-    dh_out[0].copy_(dy.narrow(2, 0, H).transpose(0, 1));
-    dh_out[1].copy_(permute_frames(dy.narrow(2, H, H), index).transpose(0, 1));
+    const auto dh_out = output_grad_to_direction_order(grad_outputs[0], rev_ptr);
+    const auto& dy = grad_outputs[0];
     auto dgates = torch::empty({2, N, B, 4 * H}, dy.options());
     for_both_directions([&](int64_t d) {
       std::vector<float> dh_rec(static_cast<size_t>(B * H)), dc(static_cast<size_t>(B * H));
@@ -347,9 +428,9 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     auto d_w_ih_b = threaded_mm(dg_b.t(), x_b.view({N * B, I}));
     Tensor dx;
     if (ctx->needs_input_grad(0)) {
-      auto dx_f = threaded_mm(dg_f, w_ih_f).view({N, B, I}).transpose(0, 1);  // [B, N, I]
-      auto dx_b = threaded_mm(dg_b, w_ih_b).view({N, B, I}).transpose(0, 1);
-      dx = dx_f + permute_frames(dx_b, index);  // the reversal is its own inverse
+      const auto dx_f = threaded_mm(dg_f, w_ih_f).view({N, B, I});  // step order
+      const auto dx_b = threaded_mm(dg_b, w_ih_b).view({N, B, I});
+      dx = input_grad_from_directions(dx_f, dx_b, rev_ptr);
     }
     // b_ih and b_hh get the same gradient; separate tensors, as autograd may keep them as .grad.
     return {dx,       Tensor(),  d_w_ih_f,  d_w_hh[0],        d_bias[0], d_bias[0].clone(),
