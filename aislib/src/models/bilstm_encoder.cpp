@@ -271,18 +271,20 @@ void for_rows(int64_t rows, int64_t width, F&& fn) {
   });
 }
 
-// x [B, N, I] -> both directions' inputs [2, N, B, I].
-Tensor to_direction_order(const Tensor& x, const int64_t* index) {
-  const int64_t B = x.size(0), N = x.size(1), I = x.size(2);
-  const auto xc = x.contiguous();
-  auto out = torch::empty({2, N, B, I}, x.options());
-  const float* src = xc.data_ptr<float>();
+// v [B, N, C] -> [2, N, B, W]: direction 0 gets columns [0, W) of frame t at step t, direction
+// 1 columns [second, second + W) of frame index[b, t]. For the layer's input x (W = C = I,
+// second = 0) and for its output's gradient (W = H, second = H).
+Tensor to_direction_order(const Tensor& v, int64_t width, int64_t second, const int64_t* index) {
+  const int64_t B = v.size(0), N = v.size(1), C = v.size(2);
+  const auto vc = v.contiguous();
+  auto out = torch::empty({2, N, B, width}, v.options());
+  const float* src = vc.data_ptr<float>();
   float* dst = out.data_ptr<float>();
-  const auto bytes = static_cast<size_t>(I) * sizeof(float);
-  for_rows(N * B, 2 * I, [&](int64_t r) {
+  const auto bytes = static_cast<size_t>(width) * sizeof(float);
+  for_rows(N * B, 2 * width, [&](int64_t r) {
     const int64_t t = r / B, b = r % B;
-    std::memcpy(dst + r * I, src + (b * N + t) * I, bytes);
-    std::memcpy(dst + (N * B + r) * I, src + (b * N + index[b * N + t]) * I, bytes);
+    std::memcpy(dst + r * width, src + (b * N + t) * C, bytes);
+    std::memcpy(dst + (N * B + r) * width, src + (b * N + index[b * N + t]) * C + second, bytes);
   });
   return out;
 }
@@ -302,22 +304,6 @@ Tensor states_to_output(const Tensor& h, const int64_t* index) {
     std::memcpy(dst + r * 2 * H + H, src + direction + ((index[r] + 1) * B + b) * H, bytes);
   });
   return y;
-}
-
-// The output's gradient dy [B, N, 2H] -> each direction's [2, N, B, H] in its own step order.
-Tensor output_grad_to_direction_order(const Tensor& dy, const int64_t* index) {
-  const int64_t B = dy.size(0), N = dy.size(1), H = dy.size(2) / 2;
-  const auto dyc = dy.contiguous();
-  auto out = torch::empty({2, N, B, H}, dy.options());
-  const float* src = dyc.data_ptr<float>();
-  float* dst = out.data_ptr<float>();
-  const auto bytes = static_cast<size_t>(H) * sizeof(float);
-  for_rows(N * B, 2 * H, [&](int64_t r) {
-    const int64_t t = r / B, b = r % B;
-    std::memcpy(dst + r * H, src + (b * N + t) * 2 * H, bytes);
-    std::memcpy(dst + (N * B + r) * H, src + (b * N + index[b * N + t]) * 2 * H + H, bytes);
-  });
-  return out;
 }
 
 // dx [B, N, I] from the two directions' input gradients dx_f, dx_b [N, B, I] (step order).
@@ -352,7 +338,7 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     // GEMM, and x is a quarter of the projections' width).
     const auto rev = index.contiguous();
     const int64_t* rev_ptr = rev.data_ptr<int64_t>();
-    const auto x_dirs = to_direction_order(x, rev_ptr);
+    const auto x_dirs = to_direction_order(x, I, 0, rev_ptr);
     const auto x_f = x_dirs[0], x_b = x_dirs[1];
     // gates [2, N, B, 4H]: direction-major, so each direction's frames are one matrix.
     auto gates = torch::empty({2, N, B, 4 * H}, x.options());
@@ -394,7 +380,7 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     const int64_t* rev_ptr = rev.data_ptr<int64_t>();
     const auto x_f = x_dirs[0], x_b = x_dirs[1];
     // Output grads per direction in the direction's own time order: [2, N, B, H].
-    const auto dh_out = output_grad_to_direction_order(grad_outputs[0], rev_ptr);
+    const auto dh_out = to_direction_order(grad_outputs[0], H, H, rev_ptr);
     const auto& dy = grad_outputs[0];
     auto dgates = torch::empty({2, N, B, 4 * H}, dy.options());
     for_both_directions([&](int64_t d) {
