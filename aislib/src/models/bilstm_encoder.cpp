@@ -106,27 +106,64 @@ template <int kRows, int kVecs>
   }
 }
 
-// out[B, cols] (+)= x[B, depth] M, with M packed by pack_panels(rows = depth).
-AISLIB_VECTOR_CLONES
-void panel_gemm(const float* panels, const float* x, float* out, int64_t batch, int64_t depth,
-                int64_t cols, bool accumulate) {
+// out[B, cols] (+)= x[B, depth] M, with M packed by pack_panels(rows = depth), in blocks of
+// kBlock batch rows (then 4, then 1).
+template <int kBlock>
+[[gnu::always_inline]] inline void panel_gemm_blocked(const float* panels, const float* x,
+                                                      float* out, int64_t batch, int64_t depth,
+                                                      int64_t cols, bool accumulate) {
   for (int64_t c0 = 0; c0 < cols; c0 += kPanelWidth) {
     const float* panel = panels + c0 * depth;
     const bool full = c0 + kPanelWidth <= cols;
     int64_t b = 0;
-    for (; b + 4 <= batch; b += 4) {
-      const float* xb = x + b * depth;
-      float* ob = out + b * cols + c0;
-      full ? panel_block<4, 2>(panel, xb, depth, ob, cols, accumulate)
-           : panel_block<4, 1>(panel, xb, depth, ob, cols, accumulate);
+    for (; b + kBlock <= batch; b += kBlock) {
+      full ? panel_block<kBlock, 2>(panel, x + b * depth, depth, out + b * cols + c0, cols,
+                                    accumulate)
+           : panel_block<kBlock, 1>(panel, x + b * depth, depth, out + b * cols + c0, cols,
+                                    accumulate);
+    }
+    if constexpr (kBlock > 4) {
+      for (; b + 4 <= batch; b += 4) {
+        full
+            ? panel_block<4, 2>(panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate)
+            : panel_block<4, 1>(panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate);
+      }
     }
     for (; b < batch; ++b) {
-      const float* xb = x + b * depth;
-      float* ob = out + b * cols + c0;
-      full ? panel_block<1, 2>(panel, xb, depth, ob, cols, accumulate)
-           : panel_block<1, 1>(panel, xb, depth, ob, cols, accumulate);
+      full ? panel_block<1, 2>(panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate)
+           : panel_block<1, 1>(panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate);
     }
   }
+}
+
+// 4 batch rows by 16 columns: 8 accumulators, which 16 AVX2 registers hold.
+AISLIB_VECTOR_CLONES
+void panel_gemm_avx2(const float* panels, const float* x, float* out, int64_t batch, int64_t depth,
+                     int64_t cols, bool accumulate) {
+  panel_gemm_blocked<4>(panels, x, out, batch, depth, cols, accumulate);
+}
+
+// With AVX-512's 32 registers, 8 batch rows by 16 columns: each panel row loaded feeds 16 FMAs
+// instead of 8 (measured alone, B = 16, H = 256: forward 91-95 -> 98-106 GFLOP/s, backward
+// 97-101 -> 106-111 per core).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_ADDRESS__)
+#define AISLIB_AVX512_PANELS 1
+__attribute__((target("arch=x86-64-v4"))) void panel_gemm_avx512(const float* panels,
+                                                                 const float* x, float* out,
+                                                                 int64_t batch, int64_t depth,
+                                                                 int64_t cols, bool accumulate) {
+  panel_gemm_blocked<8>(panels, x, out, batch, depth, cols, accumulate);
+}
+#endif
+
+void panel_gemm(const float* panels, const float* x, float* out, int64_t batch, int64_t depth,
+                int64_t cols, bool accumulate) {
+#ifdef AISLIB_AVX512_PANELS
+  static const bool avx512 = __builtin_cpu_supports("x86-64-v4") != 0;
+  if (avx512) return panel_gemm_avx512(panels, x, out, batch, depth, cols, accumulate);
+#endif
+  panel_gemm_avx2(panels, x, out, batch, depth, cols, accumulate);
 }
 
 // Whether the recurrent products take the panel kernels (else BLAS on W_hh itself).
