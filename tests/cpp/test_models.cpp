@@ -370,19 +370,25 @@ TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same we
       }
     }
   }
-  // 5 sequences: one block of 4 batch rows and a remainder in the kernels.
-  auto x = torch::randn({5, 9, in});
-  auto lengths = torch::tensor({9, 4, 6, 9, 2}, torch::kLong);
-  x[1].narrow(0, 4, 5).fill_(1e3);  // padding garbage
-  x[2].narrow(0, 6, 3).fill_(-1e3);
-  x[4].narrow(0, 2, 7).fill_(1e3);
+  // 5 sequences: one block of 4 batch rows and a remainder in the kernels; 13: a block of 8 (the
+  // AVX-512 kernel's), one of 4 and a remainder.
+  const int64_t batch = GENERATE(5, 13);
+  INFO("batch " << batch);
+  auto x = torch::randn({batch, 9, in});
+  const std::vector<int64_t> all_lengths = {9, 4, 6, 9, 2, 9, 1, 7, 9, 3, 8, 9, 5};
+  auto lengths = torch::tensor(
+      std::vector<int64_t>(all_lengths.begin(), all_lengths.begin() + batch), torch::kLong);
+  for (int64_t b = 0; b < batch; ++b) {
+    const int64_t len = all_lengths[static_cast<size_t>(b)];
+    if (len < 9) x[b].narrow(0, len, 9 - len).fill_(b % 2 ? 1e3 : -1e3);  // padding garbage
+  }
   auto packed = torch::nn::utils::rnn::pack_padded_sequence(x, lengths, true, false);
   auto want = std::get<0>(torch::nn::utils::rnn::pad_packed_sequence(
       std::get<0>(reference->forward_with_packed_input(packed)), true, 0.0, 9));
   auto got = ours->forward(x, lengths);
   CHECK((got - want).abs().max().item<float>() <= 1e-6);
   // Batch 1 takes the matrix-vector path of the recurrence.
-  for (int64_t b = 0; b < 5; ++b) {
+  for (int64_t b = 0; b < batch; ++b) {
     auto one = ours->forward(x.narrow(0, b, 1), lengths.narrow(0, b, 1));
     CHECK((one - want.narrow(0, b, 1)).abs().max().item<float>() <= 1e-6);
   }
@@ -447,13 +453,14 @@ TEST_CASE("the Bi-LSTM's hand-written backward equals autograd through torch's L
   const int64_t hidden = GENERATE(5, 16, 24);  // 16, 24: the panel kernels (24: an 8-wide panel)
   const int64_t in = 6, layers = 2;
   models::BiLstmEncoder ours(models::BiLstmEncoderOptions(in).hidden(hidden).layers(layers));
-  auto lengths_all = torch::tensor({8, 3, 6, 8, 5}, torch::kLong);
-  auto x_all = torch::randn({5, 8, in});
+  auto lengths_all = torch::tensor({8, 3, 6, 8, 5, 8, 2, 7, 8, 4, 8, 1, 6}, torch::kLong);
+  auto x_all = torch::randn({13, 8, in});
   x_all[1].narrow(0, 3, 5).fill_(1e3);  // padding garbage must not reach any gradient
-  auto weight_all = torch::randn({5, 8, 2 * hidden});
+  auto weight_all = torch::randn({13, 8, 2 * hidden});
   // Batch 1 (the second sequence, the padded one) takes the matrix-vector path; batch 5, one
-  // block of 4 rows and a remainder in the kernels.
-  const int64_t first = GENERATE(0, 1), batch = first == 0 ? 5 : 1;
+  // block of 4 rows and a remainder in the kernels; batch 13, a block of 8 (the AVX-512
+  // kernel's), one of 4 and a remainder.
+  const int64_t batch = GENERATE(13, 5, 1), first = batch == 1 ? 1 : 0;
   const int threads = GENERATE(1, 2);  // 2: the two directions side by side
   INFO("hidden " << hidden << ", batch " << batch << ", threads " << threads);
   const ThreadsRestored restore_threads;
