@@ -80,7 +80,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--trace needs --warmup >= 1 (it profiles the last warm-up step)\n");
     return 2;
   }
-  core::tune_allocator();  // as the ais CLI does
+  core::tune_allocator();           // as the ais CLI does
+  core::use_single_malloc_arena();  // as ais train does
   if (threads > 0) torch::set_num_threads(static_cast<int>(threads));
 
   train::RunConfig config;

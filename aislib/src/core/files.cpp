@@ -84,9 +84,8 @@ void tune_allocator() {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
   mallopt(M_TOP_PAD, 64 << 20);
-  // One arena for every thread. A thread's own arena grows in 64 MiB heaps and unmaps a heap as
-  // soon as it is empty, so the step's large buffers came back as fresh pages every step: about
-  // 1,500 page faults per training step, at about 13 us each on these VMs.
-  mallopt(M_ARENA_MAX, 1);
 }
+// About 1,500 page faults per paper-shape training step without it, at about 13 us each on
+// these VMs (docs/performance.md).
+void use_single_malloc_arena() { mallopt(M_ARENA_MAX, 1); }
 }  // namespace aislib::core

@@ -23,4 +23,10 @@ namespace aislib::core {
 /// every step, which made a paper-shape training step 10-20x slower; see docs/performance.md).
 /// Process-wide; called by the CLI and the Python module at start-up.
 void tune_allocator();
+/// One malloc arena for every thread that allocates from now on. A thread's own arena grows in
+/// 64 MiB heaps and unmaps a heap as soon as it empties, so a training step's large buffers came
+/// back as fresh pages (page faults) every step. Single-arena costs some lock contention where
+/// several threads allocate (STL1 + NPSS over 1 h: about 5 % slower), so only training calls it:
+/// `ais train` and bench_train, before their threads start.
+void use_single_malloc_arena();
 }  // namespace aislib::core
