@@ -260,14 +260,22 @@ def test_forward_releases_the_gil():
 
     torch.manual_seed(0)
     model = aislib.build_model({"rig": RIG, "encoder": {"bilstm": {"layers": 2, "hidden": 64}}})
-    poses = torch.randn(16, 256, 15)
-    keymask = torch.zeros(16, 256, dtype=torch.bool)
-    keymask[:, ::8] = True
-    with torch.no_grad():
-        start = time.time()
-        model(poses, keymask)
-        single = time.time() - start
-    reps = max(2, int(1.0 / single))
+    # Each forward must last many of the main thread's 5 ms sleeps: with the GIL held it could
+    # wake at most once per forward. Grow the batch until one takes at least 50 ms.
+    batch = 16
+    while True:
+        poses = torch.randn(batch, 256, 15)
+        keymask = torch.zeros(batch, 256, dtype=torch.bool)
+        keymask[:, ::8] = True
+        with torch.no_grad():
+            model(poses, keymask)  # warm-up
+            start = time.time()
+            model(poses, keymask)
+            single = time.time() - start
+        if single >= 0.05 or batch >= 2048:
+            break
+        batch *= 2
+    reps = 5
     done = threading.Event()
 
     def work():
@@ -285,4 +293,5 @@ def test_forward_releases_the_gil():
         wakeups += 1
     worker.join()
     elapsed = time.time() - start
-    assert wakeups > 4 * reps and wakeups > 20, (wakeups, reps, elapsed)
+    # Released: about reps * single / 5 ms >= 50 wake-ups; held: at most reps + 1.
+    assert wakeups > 3 * reps, (wakeups, reps, single, elapsed)
