@@ -73,14 +73,17 @@ int run_local_ranks(const TrainArgs& a, const std::vector<std::string>& argv_res
           std::string("--master-port"), std::to_string(port)}) {
       args.push_back(x);
     }
-    if (!threads_given)
+    if (!threads_given) {
       args.push_back("train.threads=" + std::to_string(std::max(1, hw / a.nproc)));
+    }
     const pid_t pid = ::fork();
-    if (pid < 0)
+    if (pid < 0) {
       throw aislib::core::Error(aislib::core::ErrorClass::kGeneric,
                                 "cannot fork rank " + std::to_string(r));
+    }
     if (pid == 0) {
       std::vector<char*> cargv;
+      cargv.reserve(args.size() + 1);
       for (auto& x : args) cargv.push_back(x.data());
       cargv.push_back(nullptr);
       ::execv(exe.c_str(), cargv.data());

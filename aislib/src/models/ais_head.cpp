@@ -76,8 +76,8 @@ void blend_backward_pred(const float* alpha, const float* beta, const float* s, 
 // about 8 kernels forward and 15 backward over [B, N, D] tensors.
 class AisBlend : public torch::autograd::Function<AisBlend> {
  public:
-  static variable_list forward(AutogradContext* ctx, Tensor a, Tensor s, Tensor b, Tensor p_prev,
-                               Tensor p_next) {
+  static variable_list forward(AutogradContext* ctx, const Tensor& a, const Tensor& s,
+                               const Tensor& b, const Tensor& p_prev, const Tensor& p_next) {
     auto alpha = torch::empty_like(a), p_interp = torch::empty_like(a);
     auto beta = torch::empty_like(a), p_pred = torch::empty_like(a);
     const float *ad = a.data_ptr<float>(), *sd = s.data_ptr<float>(), *bd = b.data_ptr<float>();

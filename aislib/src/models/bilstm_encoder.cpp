@@ -87,22 +87,25 @@ std::vector<float> pack_panels(const float* m, int64_t rows, int64_t cols, int64
 template <int kRows, int kVecs>
 [[gnu::always_inline]] inline void panel_block(const float* panel, const float* x, int64_t depth,
                                                float* out, int64_t out_stride, bool accumulate) {
+  constexpr int64_t kLanes = 8;
   Vec8 acc[kRows][kVecs];
-  for (int r = 0; r < kRows; ++r) {
-    for (int v = 0; v < kVecs; ++v)
-      acc[r][v] = accumulate ? load8(out + r * out_stride + 8 * v) : Vec8{};
+  for (int64_t r = 0; r < kRows; ++r) {
+    for (int64_t v = 0; v < kVecs; ++v) {
+      acc[r][v] = accumulate ? load8(out + r * out_stride + kLanes * v) : Vec8{};
+    }
   }
   for (int64_t i = 0; i < depth; ++i) {
     Vec8 m[kVecs];
-    for (int v = 0; v < kVecs; ++v) m[v] = load8(panel + (i * kVecs + v) * 8);
-    for (int r = 0; r < kRows; ++r) {
+    for (int64_t v = 0; v < kVecs; ++v) m[v] = load8(panel + (i * kVecs + v) * kLanes);
+    for (int64_t r = 0; r < kRows; ++r) {
       const float s = x[r * depth + i];
-      for (int v = 0; v < kVecs; ++v) acc[r][v] += s * m[v];
+      for (int64_t v = 0; v < kVecs; ++v) acc[r][v] += s * m[v];
     }
   }
-  for (int r = 0; r < kRows; ++r) {
-    for (int v = 0; v < kVecs; ++v)
-      std::memcpy(out + r * out_stride + 8 * v, &acc[r][v], sizeof(Vec8));
+  for (int64_t r = 0; r < kRows; ++r) {
+    for (int64_t v = 0; v < kVecs; ++v) {
+      std::memcpy(out + r * out_stride + kLanes * v, &acc[r][v], sizeof(Vec8));
+    }
   }
 }
 
@@ -366,9 +369,10 @@ Tensor input_grad_from_directions(const Tensor& dx_f, const Tensor& dx_b, const 
 class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction> {
  public:
   // x [B, N, I]; index [B, N] (reversal); per direction: w_ih [4H, I], w_hh [4H, H], b_ih, b_hh.
-  static variable_list forward(AutogradContext* ctx, Tensor x, Tensor index, Tensor w_ih_f,
-                               Tensor w_hh_f, Tensor b_ih_f, Tensor b_hh_f, Tensor w_ih_b,
-                               Tensor w_hh_b, Tensor b_ih_b, Tensor b_hh_b) {
+  static variable_list forward(AutogradContext* ctx, const Tensor& x, const Tensor& index,
+                               const Tensor& w_ih_f, const Tensor& w_hh_f, const Tensor& b_ih_f,
+                               const Tensor& b_hh_f, const Tensor& w_ih_b, const Tensor& w_hh_b,
+                               const Tensor& b_ih_b, const Tensor& b_hh_b) {
     const int64_t B = x.size(0), N = x.size(1), I = x.size(2), H = w_hh_f.size(1);
     // Each direction's input frames in its own time order, time-major: [2, N, B, I]. The input
     // projections then write straight into the gate buffer (permuting rows commutes with the

@@ -11,7 +11,7 @@
 namespace aislib::models {
 namespace {
 
-void expect_shape(const torch::Tensor& t, const char* name, std::vector<int64_t> shape) {
+void expect_shape(const torch::Tensor& t, const char* name, const std::vector<int64_t>& shape) {
   if (!t.defined() || t.sizes().vec() != shape) {
     throw std::invalid_argument(std::string("model input ") + name + ": expected shape " +
                                 c10::str(c10::IntArrayRef(shape)) + ", got " +
@@ -108,7 +108,7 @@ void add_rows(const torch::nn::Module& module, const std::string& name, int dept
     }
     return;
   }
-  rows.emplace_back(std::string(2 * depth, ' ') + name, count);
+  rows.emplace_back(std::string(2 * static_cast<size_t>(depth), ' ') + name, count);
   for (const auto& child : module.named_children()) {
     add_rows(*child.value(), child.key(), depth + 1, rows);
   }
