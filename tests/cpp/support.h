@@ -7,3 +7,12 @@
 #include <catch2/catch.hpp>
 
 #include "support_files.h"
+
+// Puts torch's intra-op thread count back when a test that changes it ends, even by REQUIRE.
+struct ThreadsRestored {
+  int previous = torch::get_num_threads();
+  ThreadsRestored() = default;
+  ThreadsRestored(const ThreadsRestored&) = delete;
+  ThreadsRestored& operator=(const ThreadsRestored&) = delete;
+  ~ThreadsRestored() { torch::set_num_threads(previous); }
+};

@@ -124,6 +124,7 @@ TEST_CASE("NaN on padding frames reaches neither the loss nor the gradients", "[
 TEST_CASE("the fused uncertainty L1 equals the formula in double, value and gradients", "[loss]") {
   torch::manual_seed(21);
   const int64_t b = 3, n = 50, d = 37;
+  const ThreadsRestored restore_threads;
   for (int threads : {1, 2}) {
     at::set_num_threads(threads);
     auto pred = torch::randn({b, n, d}, torch::requires_grad());
@@ -148,5 +149,4 @@ TEST_CASE("the fused uncertainty L1 equals the formula in double, value and grad
     CHECK((grads[0].to(torch::kDouble) - ref_grads[0]).abs().max().item<double>() < 1e-7);
     CHECK((grads[1].to(torch::kDouble) - ref_grads[1]).abs().max().item<double>() < 1e-5);
   }
-  at::set_num_threads(1);
 }

@@ -336,12 +336,6 @@ TEST_CASE("a sequence predicts the same alone or padded beside a longer one", "[
   }
 }
 
-// Puts torch's intra-op thread count back when a test that changes it ends, even by REQUIRE.
-struct ThreadsRestored {
-  int previous = torch::get_num_threads();
-  ~ThreadsRestored() { torch::set_num_threads(previous); }
-};
-
 TEST_CASE("the Bi-LSTM equals torch's packed bidirectional LSTM with the same weights",
           "[models]") {
   torch::manual_seed(14);
@@ -414,9 +408,9 @@ TEST_CASE("a NaN in S0 reaches the Bi-LSTM's output instead of vanishing", "[mod
 
 TEST_CASE("threaded GEMMs and linear equal torch's, forward and backward, on 1 and 2 threads",
           "[models]") {
-  const int previous = torch::get_num_threads();
   const int threads = GENERATE(1, 2);
   INFO("threads " << threads);
+  const ThreadsRestored restore_threads;
   torch::set_num_threads(threads);
   torch::manual_seed(21);
   // 203 rows: not a multiple of the split's row alignment; 6.1M multiply-adds: split on 2 threads.
@@ -443,7 +437,6 @@ TEST_CASE("threaded GEMMs and linear equal torch's, forward and backward, on 1 a
       CHECK(torch::allclose(got[i], want[i], 1e-5, 1e-4));
     }
   }
-  torch::set_num_threads(previous);
 }
 
 TEST_CASE("the Bi-LSTM's hand-written backward equals autograd through torch's LSTM", "[models]") {
@@ -764,6 +757,7 @@ TEST_CASE("the AIS head's fused blend follows the paper's equations, forward and
   const int64_t hidden = 24;
   models::AisHead head(
       models::HeadOptions(hidden, models::PoseLayout::from_schema(schema)).mlp_width(32));
+  const ThreadsRestored restore_threads;
   for (int threads : {1, 2}) {
     at::set_num_threads(threads);
     // 0: a loss on p_pred only (the training case); 1: on p_pred and beta (the other outputs'
@@ -822,5 +816,4 @@ TEST_CASE("the AIS head's fused blend follows the paper's equations, forward and
       }
     }
   }
-  at::set_num_threads(1);
 }

@@ -243,6 +243,7 @@ double max_param_difference(torch::optim::Optimizer& a, const std::vector<torch:
 }  // namespace
 
 TEST_CASE("fused Adam and AdamW equal torch's optimizers, state files included", "[train]") {
+  const ThreadsRestored restore_threads;
   for (int threads : {1, 2}) {
     at::set_num_threads(threads);
     auto pa = optimizer_params(3), pb = optimizer_params(3);
@@ -280,7 +281,6 @@ TEST_CASE("fused Adam and AdamW equal torch's optimizers, state files included",
     auto reference_w = two_groups<torch::optim::AdamW>(qb, wbase);
     CHECK(max_param_difference(*fused_w, qa, *reference_w, qb, 7) < 1e-6);
   }
-  at::set_num_threads(1);
 }
 
 TEST_CASE("clear_gradients drops the gradients, and a parameter without one is not stepped",

@@ -99,7 +99,7 @@ class AisBlend : public torch::autograd::Function<AisBlend> {
     const auto saved = ctx->get_saved_variables();
     const Tensor &alpha = saved[0], &beta = saved[1], &s = saved[2];
     const Tensor &p_prev = saved[3], &p_next = saved[4];
-    const bool all_outputs = grads[0].defined() || grads[1].defined() || grads[2].defined();
+    const bool other_outputs = grads[0].defined() || grads[1].defined() || grads[2].defined();
     const bool keyposes = ctx->needs_input_grad(3) || ctx->needs_input_grad(4);
     auto or_zeros = [&](const Tensor& g) {
       return g.defined() ? g.contiguous() : torch::zeros_like(alpha);
@@ -111,7 +111,7 @@ class AisBlend : public torch::autograd::Function<AisBlend> {
     const float *sd = s.data_ptr<float>(), *pp = p_prev.data_ptr<float>();
     const float *pn = p_next.data_ptr<float>(), *gp = g_pred.data_ptr<float>();
     float *da = d_a.data_ptr<float>(), *ds = d_s.data_ptr<float>(), *db = d_b.data_ptr<float>();
-    if (!all_outputs && !keyposes) {
+    if (!other_outputs && !keyposes) {
       at::parallel_for(0, alpha.numel(), kGrain, [&](int64_t begin, int64_t end) {
         blend_backward_pred(al + begin, be + begin, sd + begin, pp + begin, pn + begin, gp + begin,
                             da + begin, ds + begin, db + begin, end - begin);

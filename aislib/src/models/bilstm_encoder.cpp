@@ -49,8 +49,8 @@ void sgemm_(const char* transa, const char* transb, const int* m, const int* n, 
 // per-step product is small ([B, H] x [H, 4H] forward, [B, 4H] x [4H, H] backward), and OpenBLAS
 // packs all of W_hh (1 MiB) into its own layout on every call. Here W_hh is packed once per pass
 // into column panels, and each step streams them: no horizontal sums, and each panel is read once
-// per block of 4 batch rows, from cache. GCC vector extensions: AVX2 registers in the x86-64-v3
-// clone, pairs of SSE registers in the default one.
+// per block of batch rows, from cache. GCC vector extensions: an AVX-512 build where the CPU has
+// it, else AVX2 registers in the x86-64-v3 clone and pairs of SSE registers in the default one.
 using Vec8 = float __attribute__((vector_size(32)));
 // Passing Vec8 by value is an ABI question only across translation units; these are internal.
 #pragma GCC diagnostic ignored "-Wpsabi"
@@ -109,6 +109,18 @@ template <int kRows, int kVecs>
   }
 }
 
+// panel_block for a full panel (16 columns) or the 8-wide last one.
+template <int kRows>
+[[gnu::always_inline]] inline void panel_rows(bool full, const float* panel, const float* x,
+                                              int64_t depth, float* out, int64_t out_stride,
+                                              bool accumulate) {
+  if (full) {
+    panel_block<kRows, 2>(panel, x, depth, out, out_stride, accumulate);
+  } else {
+    panel_block<kRows, 1>(panel, x, depth, out, out_stride, accumulate);
+  }
+}
+
 // out[B, cols] (+)= x[B, depth] M, with M packed by pack_panels(rows = depth), in blocks of
 // kBlock batch rows (then 4, then 1).
 template <int kBlock>
@@ -120,21 +132,15 @@ template <int kBlock>
     const bool full = c0 + kPanelWidth <= cols;
     int64_t b = 0;
     for (; b + kBlock <= batch; b += kBlock) {
-      full ? panel_block<kBlock, 2>(panel, x + b * depth, depth, out + b * cols + c0, cols,
-                                    accumulate)
-           : panel_block<kBlock, 1>(panel, x + b * depth, depth, out + b * cols + c0, cols,
-                                    accumulate);
+      panel_rows<kBlock>(full, panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate);
     }
     if constexpr (kBlock > 4) {
       for (; b + 4 <= batch; b += 4) {
-        full
-            ? panel_block<4, 2>(panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate)
-            : panel_block<4, 1>(panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate);
+        panel_rows<4>(full, panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate);
       }
     }
     for (; b < batch; ++b) {
-      full ? panel_block<1, 2>(panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate)
-           : panel_block<1, 1>(panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate);
+      panel_rows<1>(full, panel, x + b * depth, depth, out + b * cols + c0, cols, accumulate);
     }
   }
 }
