@@ -14,7 +14,11 @@ find_library(AISLIB_BLAS_LIBRARY NAMES libblas.so.3 blas REQUIRED)
 target_link_libraries(aislib
   PUBLIC ${TORCH_LIBRARIES} Threads::Threads ${AISLIB_BLAS_LIBRARY}
   PRIVATE aislib_warnings yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
-target_compile_definitions(aislib PRIVATE AISLIB_VERSION="${PROJECT_VERSION}" AISLIB_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(aislib PRIVATE AISLIB_VERSION="${PROJECT_VERSION}")
+# The checkout's path only where it is read (git revision in run metadata): a definition on every
+# source would make each checkout's objects miss ccache (CCACHE_BASEDIR rewrites paths, not macros).
+set_property(SOURCE src/train/trainer.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+             AISLIB_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")
 set_target_properties(aislib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # The LSTM cell's and the AIS blend's clamps only vectorise without trapping math (no code here
 # reads FP exceptions).
