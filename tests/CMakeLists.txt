@@ -7,11 +7,13 @@ add_executable(aislib_tests ${TEST_SOURCES})
 set_source_files_properties(cpp/main.cpp cpp/test_bvh.cpp cpp/test_core.cpp cpp/test_curves.cpp
                             PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_link_libraries(aislib_tests PRIVATE aislib::aislib aislib_warnings Catch2::Catch2 nlohmann_json::nlohmann_json)
-target_compile_definitions(aislib_tests PRIVATE
+# The checkout's paths only on support.cpp (testing::source_dir(), data_dir(), ais_binary()): as
+# definitions on every test source they would make each checkout's objects miss ccache.
+set_property(SOURCE cpp/support.cpp APPEND PROPERTY COMPILE_DEFINITIONS
   AISLIB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   AISLIB_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-  AISLIB_PYTHON="${Python_EXECUTABLE}"
   AIS_BINARY="$<$<TARGET_EXISTS:ais>:$<TARGET_FILE:ais>>")
+set_source_files_properties(cpp/support.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 if(TARGET ais)
   add_dependencies(aislib_tests ais)
 endif()

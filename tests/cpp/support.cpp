@@ -18,6 +18,9 @@ std::string data_dir() {
   return dir;
 }
 
+std::string source_dir() { return AISLIB_SOURCE_DIR; }
+std::string ais_binary() { return AIS_BINARY; }
+
 std::string temp_dir(const std::string& prefix, const std::string& name) {
   auto dir = std::filesystem::temp_directory_path() /
              (prefix + "_" + name + "_" + std::to_string(::getpid()));

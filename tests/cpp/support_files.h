@@ -9,6 +9,11 @@
 namespace aislib::testing {
 /// The shared data folder; fails the test (never skips) when it is missing.
 std::string data_dir();
+/// The source tree (tests/, experiments/, ...) and the `ais` binary built beside the tests. Only
+/// support.cpp sees the checkout's paths as macros, so other test objects hit ccache across
+/// checkouts.
+std::string source_dir();
+std::string ais_binary();
 
 /// A fresh, empty folder <tmp>/<prefix>_<name>_<pid> (removed first if it exists).
 std::string temp_dir(const std::string& prefix, const std::string& name);

@@ -171,7 +171,7 @@ TEST_CASE("synthetic rigs give D and the rotation blocks", "[config]") {
 }
 
 TEST_CASE("every shipped experiments/model_*.yaml validates and builds", "[config]") {
-  const auto dir = std::filesystem::path(AISLIB_SOURCE_DIR) / "experiments";
+  const auto dir = std::filesystem::path(testing::source_dir()) / "experiments";
   int count = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir)) {
     const auto name = entry.path().filename().string();

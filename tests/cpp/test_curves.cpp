@@ -13,6 +13,7 @@
 
 #include "aislib/core/error.h"
 #include "aislib/io/curves.h"
+#include "support_files.h"
 
 using namespace aislib::io;
 namespace fs = std::filesystem;
@@ -22,13 +23,12 @@ using aislib::core::ParseError;
 namespace {
 
 std::vector<std::string> quaternius_key_files() {
-  const fs::path root = fs::path(AISLIB_DATA_DIR) / "quaternius";
+  const fs::path root = fs::path(aislib::testing::data_dir()) / "quaternius";
   std::vector<std::string> files;
   for (const char* rig : {"Male_Casual", "Female_Casual"}) {
     const fs::path dir = root / rig;
     if (!fs::is_directory(dir)) {
-      FAIL("quaternius data missing: " << dir.string() << " (AISLIB_DATA_DIR=" << AISLIB_DATA_DIR
-                                       << ")");
+      FAIL("quaternius data missing: " << dir.string());
     }
     for (const auto& entry : fs::directory_iterator(dir)) {
       const std::string name = entry.path().filename().string();

@@ -188,7 +188,7 @@ TEST_CASE("ais run with --list then --task then --collect then --jobs gives one 
   // --list: one line per run (index, variant, seed, run dir).
   {
     std::string cmd =
-        std::string(AIS_BINARY) + " run " + exp + " --runs-dir " + runs + " --list > " + list_out;
+        testing::ais_binary() + " run " + exp + " --runs-dir " + runs + " --list > " + list_out;
     REQUIRE(std::system(cmd.c_str()) == 0);
     std::ifstream in(list_out);
     std::vector<std::string> lines;

@@ -61,7 +61,7 @@ struct TempDir {
 
 /// Runs tests/metrics_reference.py MODE DIR and returns DIR/out.json.
 nlohmann::json run_reference(const std::string& mode, const fs::path& dir) {
-  const std::string script = std::string(AISLIB_SOURCE_DIR) + "/tests/metrics_reference.py";
+  const std::string script = testing::source_dir() + "/tests/metrics_reference.py";
   const std::string cmd = "/usr/bin/python3 '" + script + "' " + mode + " '" + dir.string() + "'";
   const int rc = std::system(cmd.c_str());
   INFO("command: " << cmd);
@@ -490,7 +490,7 @@ TEST_CASE("evaluate_sequences averages per-sequence STL1 and pools NPSS, whateve
 
 TEST_CASE("a checkpoint is evaluated like a baseline, in its own rig", "[metrics]") {
   const auto config =
-      models::load_model_config(std::string(AISLIB_SOURCE_DIR) + "/experiments/model_tiny.yaml");
+      models::load_model_config(testing::source_dir() + "/experiments/model_tiny.yaml");
   const auto schema = models::schema_from_config(config.rig);
   torch::manual_seed(4);
   auto model = models::build_model(config, schema);

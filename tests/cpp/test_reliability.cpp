@@ -176,7 +176,7 @@ std::string edit(std::string text, const std::string& from, const std::string& t
 }  // namespace
 
 TEST_CASE("every fuzz regression input ends in a clean core::Error or parses", "[reliability]") {
-  const fs::path root = fs::path(AISLIB_SOURCE_DIR) / "tests" / "fuzz_regressions";
+  const fs::path root = fs::path(testing::source_dir()) / "tests" / "fuzz_regressions";
   REQUIRE(fs::is_directory(root));
   core::set_log_level(core::LogLevel::kOff);
   int inputs = 0;

@@ -327,7 +327,7 @@ TEST_CASE("CondMDI learns x0 and its samplers reproduce the conditioning keypose
 
 TEST_CASE("table_sota.yaml validates at both scales: four systems, three of them on LaFAN1",
           "[sota]") {
-  const std::string path = std::string(AISLIB_SOURCE_DIR) + "/experiments/table_sota.yaml";
+  const std::string path = testing::source_dir() + "/experiments/table_sota.yaml";
   for (const std::string scale : {"quick", "paper"}) {
     INFO(scale);
     const auto spec = train::read_experiment(path, {"scale=" + scale});
