@@ -17,7 +17,7 @@ target_link_libraries(aislib
 target_compile_definitions(aislib PRIVATE AISLIB_VERSION="${PROJECT_VERSION}")
 # The checkout's path only where it is read (git revision in run metadata): a definition on every
 # source would make each checkout's objects miss ccache (CCACHE_BASEDIR rewrites paths, not macros).
-set_property(SOURCE src/train/trainer.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+set_property(SOURCE src/core/provenance.cpp APPEND PROPERTY COMPILE_DEFINITIONS
              AISLIB_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")
 set_target_properties(aislib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # The LSTM cell's and the AIS blend's clamps only vectorise without trapping math (no code here

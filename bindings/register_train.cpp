@@ -341,12 +341,16 @@ void register_train(py::module_& root) {
       "run_experiment",
       [](const std::string& path, const py::object& overrides, const std::string& runs_dir,
          const std::string& results_dir, bool quiet, const py::object& on_log) {
-        const auto spec = tr::read_experiment(path, overrides_from_python(overrides));
+        const auto override_list = overrides_from_python(overrides);
+        const auto spec = tr::read_experiment(path, override_list);
         Callback<std::string> cb(on_log);
         tr::ExperimentOptions o;
         o.runs_dir = runs_dir;
         o.results_dir = results_dir;
         o.quiet = quiet;
+        o.command_line = "aislib.run_experiment('" + path + "', overrides=[";
+        for (size_t i = 0; i < override_list.size(); ++i) o.command_line += (i ? ", '" : "'") + override_list[i] + "'";
+        o.command_line += "])";
         if (cb.fn) {
           o.on_log = [cb](const std::string& run, const nlohmann::json& j) { cb(run, j); };
         }
@@ -366,7 +370,7 @@ void register_train(py::module_& root) {
       "Runs an experiment file as `ais run` (runs one after another in this process; finished "
       "runs are skipped): overrides {'scale': 'quick', 'train.steps': 50} or ['train.steps=50']. "
       "on_log(run: str, record: dict) per logged step. Returns {rows, sets, scores[row][set] = "
-      "[{stl1, npss, l1} per seed], lafan1, markdown, csv}; also writes results_dir/NAME.md/.csv.");
+      "[{stl1, npss, l1} per seed], lafan1, markdown, csv}; also writes results_dir/NAME-SCALE.md/.csv with their provenance.");
 }
 
 }  // namespace aislib::bindings

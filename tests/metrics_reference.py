@@ -68,8 +68,7 @@ def qmatrix(q):
 
 def fk(local_q, root, offsets, parents):
     """Global quaternions by quaternion products; each offset is turned by the matrix of its
-    parent's global quaternion. The benchmark applies the quaternions as they are (the Interp
-    baseline's lerped quaternions are not quite unit), so the matrix is not re-orthonormalised."""
+    parent's global quaternion. The quaternions are applied as they are (no re-normalisation)."""
     J = len(parents)
     gq = [None] * J
     gx = [None] * J
@@ -168,8 +167,15 @@ def windows(path, window, stride, past):
     return parents, offsets, np.array(qs), np.array(xs)
 
 
+def unit(q):
+    """The benchmark's quaternion normalisation: q / (|q| + 1e-8)."""
+    return q / (np.sqrt(np.sum(q * q, axis=-1, keepdims=True)) + 1e-8)
+
+
 def slerp(q0, q1, a):
-    """Shortest path; plain lerp when the quaternions are within 1 - |dot| < 0.01."""
+    """The benchmark's Interp rotation: both keys made unit, shortest path, plain lerp when
+    1 - |dot| < 0.01, the result made unit again."""
+    q0, q1 = unit(q0), unit(q1)
     d = np.sum(q0 * q1, axis=-1, keepdims=True)
     q1 = np.where(d < 0, -q1, q1)
     d = np.abs(d)
@@ -178,7 +184,7 @@ def slerp(q0, q1, a):
     so = np.where(lin, 1.0, np.sin(om))
     w0 = np.where(lin, 1 - a, np.sin((1 - a) * om) / so)
     w1 = np.where(lin, a, np.sin(a * om) / so)
-    return w0 * q0 + w1 * q1
+    return unit(w0 * q0 + w1 * q1)
 
 
 def lafan1(out, train, test, gaps, past=10):
@@ -209,7 +215,7 @@ def lafan1(out, train, test, gaps, past=10):
         gq, gx = fk(gt_q, gt_x, offsets, parents)
         preds = {}
         preds['zerov'] = (np.repeat(tq[:, past - 1:past], n, 1), np.repeat(tx[:, past - 1:past], n, 1))
-        a = np.linspace(0, 1, n + 2)[1:-1]
+        a = np.linspace(0, 1, n + 2, dtype=np.float32)[1:-1].astype(np.float64)  # float32 weights
         x0, x1 = tx[:, past - 1:past], tx[:, past + n:past + n + 1]
         q0, q1 = tq[:, past - 1:past], tq[:, past + n:past + n + 1]
         preds['interp'] = (slerp(q0, q1, a[None, :, None, None]), x0 + a[None, :, None] * (x1 - x0))

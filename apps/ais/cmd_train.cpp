@@ -168,6 +168,7 @@ void run_run(const RunArgs& a) {
   o.quiet = a.quiet;
   o.collect = a.collect;
   o.task = a.task;
+  o.command_line = command_line();
   if (a.list) {
     // One line per run: index (for --task / Slurm array ids), variant, seed, run directory.
     for (size_t i = 0; i < spec.runs.size(); ++i) {
@@ -183,9 +184,7 @@ void run_run(const RunArgs& a) {
               << train::experiment_run_dir(spec, o, a.task) << "\n";
     return;
   }
-  std::cout << result.markdown
-            << "\nwritten: " << (fs::path(a.results_dir) / (spec.name + ".md")).string()
-            << ", .csv\n";
+  std::cout << result.markdown << "\nwritten: " << train::experiment_results_base(spec, o) << ".md, .csv\n";
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 
 int main(int argc, char** argv) {
   aislib::core::tune_allocator();
+  ais::set_command_line(argc, argv);
   CLI::App app{"aislib: neural motion in-betweening of keyframe animation (AIS-BiLSTM)"};
   app.require_subcommand(1);
   std::string log_level;

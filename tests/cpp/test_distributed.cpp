@@ -202,13 +202,13 @@ TEST_CASE("ais run with --list then --task then --collect then --jobs gives one 
   CHECK(fs::exists(runs + "/sweep/default/b/seed0/done"));
   CHECK(fs::exists(runs + "/sweep/default/b/seed0/eval.json"));
   CHECK(!fs::exists(runs + "/sweep/default/a/seed0"));
-  CHECK(!fs::exists(results + "/sweep.md"));
+  CHECK(!fs::exists(results + "/sweep-default.md"));
   CHECK(run_ais({"run", exp, "--runs-dir", runs, "--task", "3", "--quiet"}) == 2);  // out of range
   // --collect trains nothing: the table holds the finished run only.
   REQUIRE(run_ais({"run", exp, "--runs-dir", runs, "--results-dir", results, "--collect",
                    "--quiet"}) == 0);
   CHECK(!fs::exists(runs + "/sweep/default/a/seed0"));
-  std::ifstream md(results + "/sweep.md");
+  std::ifstream md(results + "/sweep-default.md");
   const std::string table((std::istreambuf_iterator<char>(md)), {});
   CHECK_THAT(table,
              Catch::Contains("| b |") && !Catch::Contains("| a |") && !Catch::Contains("| c |"));
@@ -217,7 +217,7 @@ TEST_CASE("ais run with --list then --task then --collect then --jobs gives one 
                    "--quiet"}) == 0);
   for (const char* v : {"a", "b", "c"})
     CHECK(fs::exists(runs + "/sweep/default/" + v + "/seed0/done"));
-  std::ifstream md2(results + "/sweep.md");
+  std::ifstream md2(results + "/sweep-default.md");
   const std::string full((std::istreambuf_iterator<char>(md2)), {});
   CHECK_THAT(full,
              Catch::Contains("| a |") && Catch::Contains("| b |") && Catch::Contains("| c |"));

@@ -11,9 +11,11 @@
 #include <vector>
 
 #include "aislib/eval/baselines.h"
+#include "aislib/eval/evaluator.h"
 #include "aislib/eval/lafan1.h"
 #include "aislib/geometry/rotations.h"
 #include "aislib/io/bvh.h"
+#include "aislib/train/experiment.h"
 #include "support.h"
 
 using namespace aislib;
@@ -60,7 +62,7 @@ TEST_CASE("LaFAN1 protocol matches the NumPy reference on real windows", "[lafan
   std::random_device rd;
   const fs::path out =
       fs::temp_directory_path() / ("aislib_lafan1_" + std::to_string(rd()) + ".json");
-  std::string cmd = "/usr/bin/python3 '" + std::string(AISLIB_SOURCE_DIR) +
+  std::string cmd = "/usr/bin/python3 '" + testing::source_dir() +
                     "/tests/metrics_reference.py' lafan1 '" + out.string() + "' --train";
   for (const auto& f : subset_train()) cmd += " '" + f + "'";
   cmd += " --test";
@@ -148,8 +150,9 @@ TEST_CASE("pose-space baselines through lafan1_from_predictor agree with Zero-V 
   // float32 6D round trips; quaternion signs continue from frame 9, so no ± flips.
   CHECK(torch::allclose(zero_rig.local_quats, zero_q.local_quats, 0, 1e-5));
   CHECK(torch::allclose(zero_rig.root_positions, zero_q.root_positions, 0, 1e-3));
-  // The benchmark's SLERP lerps (unnormalised) nearly equal quaternions: a few 1e-3 apart.
-  CHECK(torch::allclose(slerp_rig.local_quats, interp_q.local_quats, 0, 5e-3));
+  // The benchmark's Interp nlerps nearly equal quaternions (1 - |q0.q1| < 0.01) where the
+  // pose-space SLERP slerps them.
+  CHECK(torch::allclose(slerp_rig.local_quats, interp_q.local_quats, 0, 5e-4));
   CHECK(torch::allclose(slerp_rig.root_positions, interp_q.root_positions, 0, 1e-3));
   CHECK_THROWS_WITH(
       eval::lafan1_from_predictor(
@@ -203,4 +206,38 @@ TEST_CASE("LaFAN1 loading reports missing folders and subjects", "[lafan1]") {
   options.gaps = {60};
   CHECK_THROWS_WITH(eval::load_lafan1(subset_train(), subset_test(), options),
                     "LaFAN1 gap 60 does not fit the test window of 65 frames");
+}
+
+TEST_CASE("ais eval and ais run score Zero-V and Interp identically on LaFAN1", "[lafan1]") {
+  const auto dir = testing::temp_dir("aislib_lafan1", "paths");
+  const std::string exp = dir + "/lafan1.yaml";
+  std::ofstream(exp) << "experiment:\n  name: paths\n  variants: {tiny: []}\n"
+                        "  baselines: [zero_velocity, slerp]\n"
+                        "data:\n  source: files\n  paths: [" + lafan1_dir() + "]\n"
+                        "  test_pattern: subject5\n  window: 65\n  eval_window: 65\n  eval_stride: 40\n"
+                        "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 8}}\n"
+                        "  head: {name: ais, mlp: {depth: 1}}\n"
+                        "schedule: {name: random, ratio: 0.8}\n"
+                        "train: {steps: 2, batch_size: 2, val_every: 2, threads: 1, workers: 1}\n"
+                        "eval: {sets: [lafan1]}\n";
+  train::ExperimentOptions options;
+  options.runs_dir = dir + "/runs";
+  options.results_dir = dir + "/results";
+  options.quiet = true;
+  const auto result = train::run_experiment(train::read_experiment(exp), options);
+  const auto& bench = full_benchmark();
+  for (const std::string name : {"zero_velocity", "slerp"}) {
+    // ais eval's path: the subject "baseline:NAME" through the evaluator.
+    const auto eval_path = by_gap(eval::evaluate_lafan1(
+        bench, eval::lafan1_predictor(eval::make_subject("baseline:" + name), bench.skeleton)));
+    REQUIRE(result.lafan1.count(name));
+    for (const auto& [gap, scores] : result.lafan1.at(name)) {
+      INFO(name << " gap " << gap);
+      REQUIRE(scores.size() == 1);
+      CHECK(scores[0][0] == Approx(eval_path.at(gap).l2p).margin(1e-9));
+      CHECK(scores[0][1] == Approx(eval_path.at(gap).l2q).margin(1e-9));
+      CHECK(scores[0][2] == Approx(eval_path.at(gap).npss).margin(1e-9));
+    }
+  }
+  fs::remove_all(dir);
 }

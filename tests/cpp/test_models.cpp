@@ -102,11 +102,6 @@ std::string temp_path(const std::string& name) {
       .string();
 }
 
-void zero_last_layer(models::Mlp& mlp) {
-  torch::NoGradGuard g;
-  for (auto& p : mlp->last_layer().parameters()) p.zero_();
-}
-
 std::vector<std::string> all_heads() { return models::head_registry().names(); }
 std::vector<std::string> all_encoders() { return models::encoder_registry().names(); }
 
@@ -260,7 +255,7 @@ TEST_CASE("slerp_offset with a zero offset reproduces quaternion SLERP of the ke
   auto model = models::build_model(config, schema);
   auto head = std::dynamic_pointer_cast<models::SlerpOffsetHeadImpl>(model->head);
   REQUIRE(head);
-  zero_last_layer(head->mlp_offset);
+  models::zero_last_layer(head->mlp_offset);
   auto out = model->forward(batch);
 
   for (int64_t t = 0; t < n; ++t) {

@@ -332,11 +332,15 @@ TEST_CASE("production returns the clip's keys", "[schedules]") {
 
 TEST_CASE("Schedule registry: names, errors, augmentation wrapping", "[schedules]") {
   CHECK(schedule_names() ==
-        std::vector<std::string>{"dba", "lafan1", "production", "random", "uniform"});
+        std::vector<std::string>{"dba", "lafan1", "production", "random", "transition", "uniform"});
   ScheduleOptions o;
   o.name = "nope";
   CHECK_THROWS_WITH(make_schedule(o),
-                    "unknown schedule 'nope' (known: dba, lafan1, production, random, uniform)");
+                    "unknown schedule 'nope' (known: dba, lafan1, production, random, transition, uniform)");
+  o.name = "transition";
+  o.augmentation = 1;
+  CHECK_THROWS_WITH(make_schedule(o), Catch::Contains("takes no augmentation"));
+  o.augmentation = 0;
   o.name = "UNIFORM";
   o.interval = 4;
   const auto uniform = make_schedule(o);
@@ -378,10 +382,15 @@ TEST_CASE("Schedule registry: names, errors, augmentation wrapping", "[schedules
       ScheduleOptions so;
       so.name = name;
       so.augmentation = level;
+      ScheduleOptions plain;
+      plain.name = name;
+      if (level > 0 && make_schedule(plain)->truncates()) continue;  // refused, see above
       const auto s = make_schedule(so);
       Rng r(42);
       INFO(s->describe());
-      require_valid(s->select(full, r), clip.num_frames());
+      const auto keys = s->select(full, r);
+      // A truncating schedule's sequence ends at its last keypose.
+      require_valid(keys, s->truncates() ? keys.back() + 1 : clip.num_frames());
       if (s->deterministic()) {
         Rng r2(43);
         CHECK(s->select(full, r2) == s->select(full, r));

@@ -28,7 +28,9 @@ def test_run_experiment_with_overrides_and_callback(tmp_path):
     slerp = result["scores"]["slerp"]["algo"][0]
     assert ais["stl1"] > 0 and slerp["stl1"] > 0
     assert "| ais" in result["markdown"] or "ais" in result["markdown"]
-    assert (tmp_path / "results" / "tiny_heads.md").read_text() == result["markdown"]
+    written = (tmp_path / "results" / "tiny_heads-default.md").read_text()
+    assert written == result["markdown"]
+    assert "revision: " in written and "aislib.run_experiment(" in written and "wall time: " in written
     runs = {run for run, _ in calls}
     assert len(runs) == 1
     steps = [r["step"] for _, r in calls if "loss" in r]

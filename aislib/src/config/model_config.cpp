@@ -1,5 +1,7 @@
 #include "aislib/config/model_config.h"
 
+#include <algorithm>
+
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -181,9 +183,22 @@ ModelConfig read_model_config(Section model, const ModelChoices& choices) {
   c.head.name = head.choice("name", c.head.name, choices.heads, "head");
   c.head.mlp = read_mlp(head.section("mlp"), choices);
   c.head.condmdi = read_diffusion(head.section("condmdi"));
+  c.head.interpolation_prior = head.boolean("interpolation_prior", c.head.interpolation_prior);
+  const std::vector<std::string> learned_interpolation = {"ais", "interp_only", "interp_offset"};
+  if (c.head.interpolation_prior &&
+      std::find(learned_interpolation.begin(), learned_interpolation.end(), c.head.name) == learned_interpolation.end()) {
+    head.report("interpolation_prior", "only for heads with a learned interpolation (ais, interp_only, interp_offset), not '" +
+                                           c.head.name + "'");
+  }
   head.finish();
 
   c.enforce_keyposes = model.boolean("enforce_keyposes", c.enforce_keyposes);
+  c.time_features = model.boolean("time_features", c.time_features);
+  // These encoders read S0's last column as the mask and embed time themselves.
+  if (c.time_features && (c.encoder.name == "delta_interpolator" || c.encoder.name == "citl")) {
+    model.report("time_features", "only for encoders that read S0 as a plain feature sequence (bilstm, "
+                                  "transformer, identity); " + c.encoder.name + " embeds time itself");
+  }
   model.finish();
   return c;
 }
@@ -252,8 +267,10 @@ nlohmann::json to_json(const ModelConfig& c) {
           {"sample_steps", df.sample_steps},
           {"guidance", df.guidance},
           {"uncond_prob", df.uncond_prob},
-          {"seed", df.seed}}}}},
+          {"seed", df.seed}}},
+        {"interpolation_prior", c.head.interpolation_prior}}},
       {"enforce_keyposes", c.enforce_keyposes},
+      {"time_features", c.time_features},
   };
 }
 

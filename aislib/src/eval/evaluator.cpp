@@ -125,11 +125,9 @@ EvalSubject make_subject(const std::string& spec) {
 }
 
 Lafan1Predictor lafan1_predictor(const EvalSubject& subject, const Lafan1Skeleton& skeleton) {
-  std::string name = subject.baseline;
-  std::transform(name.begin(), name.end(), name.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (name == "zero_velocity" || name == "step") return lafan1_zero_velocity();
-  if (name == "slerp") return lafan1_interp();
+  if (!subject.baseline.empty()) {
+    if (auto benchmark = lafan1_baseline(subject.baseline)) return *benchmark;
+  }
   return lafan1_from_predictor(subject.predictor,
                                subject.schema ? *subject.schema : lafan1_schema(skeleton),
                                subject.normalizer);

@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <future>
@@ -203,20 +204,27 @@ torch::Tensor fk_positions(const torch::Tensor& q, const torch::Tensor& root,
   return geometry::forward_kinematics(q, sk.offsets, root, sk.parents).global_positions;
 }
 
-/// Shortest-path SLERP as the benchmark's quat_slerp: plain (unnormalised) lerp where
-/// 1 - |q0·q1| < 0.01. q0, q1 [..., 4], a [...].
-torch::Tensor benchmark_slerp(const torch::Tensor& q0, const torch::Tensor& q1_in,
+/// The benchmark's quat_normalize: q / (|q| + 1e-8).
+torch::Tensor benchmark_normalize(const torch::Tensor& q) {
+  return q / (q.norm(2, -1, /*keepdim=*/true) + 1e-8);
+}
+
+/// The benchmark's Interp rotation (utils.interpolate_local): both keys normalised, shortest-path
+/// SLERP as its quat_slerp (plain lerp where 1 - |q0·q1| < 0.01), the result normalised again.
+/// q0, q1 [..., 4], a [...].
+torch::Tensor benchmark_slerp(const torch::Tensor& q0_in, const torch::Tensor& q1_in,
                               const torch::Tensor& a) {
-  auto dot = (q0 * q1_in).sum(-1);
-  auto neg = dot < 0;
-  auto q1 = torch::where(neg.unsqueeze(-1), -q1_in, q1_in);
+  const auto q0 = benchmark_normalize(q0_in);
+  auto q1 = benchmark_normalize(q1_in);
+  auto dot = (q0 * q1).sum(-1);
+  q1 = torch::where((dot < 0).unsqueeze(-1), -q1, q1);
   dot = dot.abs();
   auto linear = (1 - dot) < 0.01;
   auto omega = torch::acos(torch::where(linear, torch::zeros_like(dot), dot));
   auto sin_omega = torch::where(linear, torch::ones_like(omega), torch::sin(omega));
   auto w0 = torch::where(linear, 1 - a, torch::sin((1 - a) * omega) / sin_omega);
   auto w1 = torch::where(linear, a, torch::sin(a * omega) / sin_omega);
-  return w0.unsqueeze(-1) * q0 + w1.unsqueeze(-1) * q1;
+  return benchmark_normalize(w0.unsqueeze(-1) * q0 + w1.unsqueeze(-1) * q1);
 }
 
 }  // namespace
@@ -368,7 +376,8 @@ Lafan1Predictor lafan1_zero_velocity() {
 Lafan1Predictor lafan1_interp() {
   return [](const Lafan1Query& q) {
     const int64_t k0 = q.past - 1, k1 = q.past + q.gap;
-    auto w = torch::linspace(0.0, 1.0, q.gap + 2, torch::kDouble).narrow(0, 1, q.gap);  // [gap]
+    // The benchmark's weights are float32 (np.linspace(..., dtype=np.float32)).
+    auto w = torch::linspace(0.0, 1.0, q.gap + 2, torch::kFloat).to(torch::kDouble).narrow(0, 1, q.gap);
     auto x0 = q.root_positions.narrow(1, k0, 1), x1 = q.root_positions.narrow(1, k1, 1);
     auto q0 = q.local_quats.narrow(1, k0, 1), q1 = q.local_quats.narrow(1, k1, 1);
     const int64_t W = q.local_quats.size(0), J = q.local_quats.size(2);
@@ -378,6 +387,18 @@ Lafan1Predictor lafan1_interp() {
                                     w.view({1, -1, 1}).expand({W, q.gap, J}));
     return p;
   };
+}
+
+std::optional<Lafan1Predictor> lafan1_baseline(const std::string& name) {
+  static const std::vector<std::pair<std::string, Lafan1Predictor (*)()>> table = {
+      {"zero_velocity", &lafan1_zero_velocity}, {"step", &lafan1_zero_velocity}, {"slerp", &lafan1_interp}};
+  std::string lower = name;
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  for (const auto& [key, make] : table) {
+    if (key == lower) return make();
+  }
+  return std::nullopt;
 }
 
 rig::RigSchema lafan1_schema(const Lafan1Skeleton& skeleton) {

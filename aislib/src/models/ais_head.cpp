@@ -151,6 +151,12 @@ AisHeadImpl::AisHeadImpl(const HeadOptions& options_) : options(options_) {
   mlp_alpha = register_module("mlp_alpha", Mlp(head_mlp_options(options)));
   mlp_synth = register_module("mlp_synth", Mlp(head_mlp_options(options)));
   mlp_beta = register_module("mlp_beta", Mlp(head_mlp_options(options)));
+  if (options.interpolation_prior()) {
+    // alpha = sigmoid(0 + logit(w_t)) = w_t and beta = sigmoid(-4) at initialisation: linear
+    // interpolation between the keyposes, the synthesis path nearly closed.
+    zero_last_layer(mlp_alpha);
+    zero_last_layer(mlp_beta, -4.0);
+  }
 }
 
 ModelOutput AisHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch& batch) {
@@ -175,6 +181,7 @@ ModelOutput AisHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch&
     b = mlp_beta->forward(h);
   }
   out.p_synth = s;
+  if (options.interpolation_prior()) a = a + interpolation_prior_logits(batch, a.scalar_type());
   if (blend_fusable({a, s, b, batch.p_prev, batch.p_next})) {
     auto blended = AisBlend::apply(a, s, b, batch.p_prev, batch.p_next);
     out.alpha = blended[0];

@@ -70,15 +70,18 @@ HeadOptions head_options(const config::HeadConfig& head, int64_t hidden_dim,
       .mlp_width(head.mlp.width)
       .mlp_activation(head.mlp.activation)
       .mlp_dropout(head.mlp.dropout)
+      .interpolation_prior(head.interpolation_prior)
       .diffusion(head.condmdi);
 }
 
 Model build_model(const config::ModelConfig& config, const rig::RigSchema& schema) {
   const auto layout = PoseLayout::from_schema(schema);
-  auto encoder = encoder_registry().get(config.encoder.name)(config.encoder, layout.pose_dim + 1);
+  const int64_t inputs = layout.pose_dim + 1 + (config.time_features ? kTimeFeatures : 0);
+  auto encoder = encoder_registry().get(config.encoder.name)(config.encoder, inputs);
   auto head = head_registry().get(config.head.name)(
       head_options(config.head, encoder->output_dim(), layout));
-  return Model(encoder, head, ModelOptions().enforce_keyposes(config.enforce_keyposes));
+  return Model(encoder, head,
+               ModelOptions().enforce_keyposes(config.enforce_keyposes).time_features(config.time_features));
 }
 
 }  // namespace aislib::models

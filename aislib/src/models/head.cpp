@@ -38,7 +38,19 @@ void print_head(std::ostream& stream, const std::string& name, const HeadOptions
          << options.layout().rotation_offsets.size()
          << " 6D blocks, mlp: depth=" << options.mlp_depth() << ", width=" << options.mlp_width()
          << ", activation=" << options.mlp_activation() << ", dropout=" << options.mlp_dropout()
-         << ")";
+         << (options.interpolation_prior() ? ", interpolation_prior" : "") << ")";
+}
+
+torch::Tensor interpolation_prior_logits(const rig::MaskedBatch& batch, torch::ScalarType type) {
+  const auto w = batch.w.to(type).clamp(1e-4, 1.0 - 1e-4).unsqueeze(-1);
+  return torch::log(w / (1.0 - w));
+}
+
+void zero_last_layer(Mlp& mlp, double bias) {
+  torch::NoGradGuard no_grad;
+  auto last = mlp->layer(mlp->num_layers() - 1);
+  last->weight.zero_();
+  last->bias.fill_(bias);
 }
 
 torch::Tensor lerp_keyposes(const torch::Tensor& p_prev, const torch::Tensor& p_next,

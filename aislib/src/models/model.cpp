@@ -26,6 +26,13 @@ torch::Tensor zero_padding(const torch::Tensor& t, const torch::Tensor& valid3) 
 
 }  // namespace
 
+torch::Tensor with_time_features(const rig::MaskedBatch& batch) {
+  // Padding: prev = next = the last real frame, w = 0, so both features are 0 there.
+  auto gap = (batch.next_index - batch.prev_index).to(batch.s0.scalar_type());
+  auto features = torch::stack({batch.w.to(batch.s0.scalar_type()), torch::log1p(gap) / 4.0}, -1);
+  return torch::cat({batch.s0, features}, -1);
+}
+
 ModelImpl::ModelImpl(std::shared_ptr<Encoder> encoder_, std::shared_ptr<Head> head_,
                      const ModelOptions& options_)
     : encoder(std::move(encoder_)), head(std::move(head_)), options(options_) {
@@ -53,7 +60,7 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
   expect_shape(batch.lengths, "lengths", {b});
 
   if (target) expect_shape(*target, "target", {b, n, d});
-  auto h = encoder->forward(batch.s0, batch.lengths);
+  auto h = encoder->forward(options.time_features() ? with_time_features(batch) : batch.s0, batch.lengths);
   ModelOutput out = target ? head->forward_train(h, batch, *target) : head->forward(h, batch);
   if (out.p_pred.size(-1) != d) {
     throw std::invalid_argument(
@@ -76,7 +83,8 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
 
 void ModelImpl::pretty_print(std::ostream& stream) const {
   stream << "Model(encoder=" << encoder->name() << ", head=" << head->name()
-         << ", enforce_keyposes=" << (options.enforce_keyposes() ? "true" : "false") << ")";
+         << ", enforce_keyposes=" << (options.enforce_keyposes() ? "true" : "false")
+         << (options.time_features() ? ", time_features=true" : "") << ")";
 }
 
 int64_t count_parameters(const torch::nn::Module& module) {

@@ -44,6 +44,14 @@ void ScheduleOptions::validate() const {
   if (lafan1_gap == 0 || lafan1_gap < -1) {
     errors.push_back(fmt::format("lafan1_gap must be >= 1 or -1 (got {})", lafan1_gap));
   }
+  if (transition.context < 1)
+    errors.push_back(fmt::format("transition.context must be >= 1 (got {})", transition.context));
+  if (transition.min_gap < 1)
+    errors.push_back(fmt::format("transition.min_gap must be >= 1 (got {})", transition.min_gap));
+  if (transition.max_gap < transition.min_gap) {
+    errors.push_back(fmt::format("transition.max_gap ({}) must be >= transition.min_gap ({})",
+                                 transition.max_gap, transition.min_gap));
+  }
   if (!errors.empty()) {
     throw core::Error(core::ErrorClass::kConfig,
                       fmt::format("invalid schedule options: {}", fmt::join(errors, "; ")));
@@ -52,8 +60,10 @@ void ScheduleOptions::validate() const {
 
 std::string ScheduleOptions::to_string() const {
   return fmt::format(
-      "name={} augmentation={} ratio={} interval={} lafan1_gap={} lafan1_context={} dba=({})", name,
-      augmentation, ratio, interval, lafan1_gap, lafan1_context, dba.to_string());
+      "name={} augmentation={} ratio={} interval={} lafan1_gap={} lafan1_context={} "
+      "transition=(context={} min_gap={} max_gap={} weighting={}) dba=({})",
+      name, augmentation, ratio, interval, lafan1_gap, lafan1_context, transition.context,
+      transition.min_gap, transition.max_gap, transition.weighting, dba.to_string());
 }
 
 ScheduleRegistry& ScheduleRegistry::instance() {
@@ -99,6 +109,14 @@ SchedulePtr ScheduleRegistry::create(const ScheduleOptions& options) const {
   const Entry& entry = find(options.name);
   options.validate();
   SchedulePtr schedule = entry.factory(options);
+  if (options.augmentation > 0 && schedule->truncates()) {
+    // Augmentation edits keys over the whole sequence (and adds its last frame), which would undo
+    // the truncation.
+    throw core::Error(core::ErrorClass::kConfig,
+                      fmt::format("schedule '{}' ends the sequence at its last keypose: it takes no augmentation "
+                                  "(got augmentation {})",
+                                  schedule->name(), options.augmentation));
+  }
   if (options.augmentation > 0) {
     schedule = std::make_shared<AugmentedSchedule>(
         schedule, AugmentationParams::level(options.augmentation), options.augmentation);
@@ -118,6 +136,9 @@ void register_builtin_schedules(ScheduleRegistry& registry) {
                [](const ScheduleOptions& o) {
                  return std::make_shared<Lafan1Schedule>(o.lafan1_gap, o.lafan1_context);
                });
+  registry.add("transition",
+               "LaFAN1's training layout: context 0..C-1, a sampled gap n, the target C+n, no future",
+               [](const ScheduleOptions& o) { return std::make_shared<TransitionSchedule>(o.transition); });
   registry.add("production", "the keyposes stored with the clip (animator's or block keys)",
                [](const ScheduleOptions&) { return std::make_shared<ProductionSchedule>(); });
 }

@@ -37,6 +37,9 @@ DataConfig read_data(Section s) {
   c.test_pattern = s.string("test_pattern", c.test_pattern);
   c.val_fraction = s.number("val_fraction", c.val_fraction, Bounds<double>::half_open(0.0, 1.0));
   c.split_seed = static_cast<uint64_t>(s.integer("split_seed", 0, Bounds<int64_t>::at_least(0)));
+  c.mirror = s.boolean("mirror", c.mirror);
+  c.mirror_world_axis = s.choice("mirror_world_axis", c.mirror_world_axis, {"x", "y", "z"}, "axis");
+  c.mirror_local_axis = s.choice("mirror_local_axis", c.mirror_local_axis, {"auto", "x", "y", "z"}, "axis");
   if (c.source == "files" && c.paths.empty()) s.report("paths", "data.source is 'files' but no paths are given");
   s.finish();
   return c;
@@ -62,6 +65,8 @@ TrainConfig read_train(Section s) {
   o.finish();
   c.loss = s.choice("loss", c.loss, {"uncertainty", "l1"}, "loss");
   c.loss_frames = s.choice("loss_frames", c.loss_frames, {"all", "non_keyposes"}, "loss frame set");
+  c.fk_loss_weight = s.number("fk_loss_weight", c.fk_loss_weight, Bounds<double>::at_least(0.0));
+  c.val_metric = s.choice("val_metric", c.val_metric, {"stl1", "lafan1_l2p"}, "validation metric");
   c.val_every = s.integer("val_every", c.val_every, Bounds<int64_t>::at_least(1));
   c.log_every = s.integer("log_every", c.log_every, Bounds<int64_t>::at_least(1));
   c.early_stop_patience = s.integer("early_stop_patience", 0, Bounds<int64_t>::at_least(0));
@@ -135,6 +140,15 @@ schedules::ScheduleOptions read_schedule_options(Section s) {
   o.interval = s.integer("interval", o.interval, Bounds<int64_t>::at_least(1));
   o.lafan1_gap = s.integer("lafan1_gap", o.lafan1_gap, Bounds<int64_t>::at_least(-1));
   o.lafan1_context = s.integer("lafan1_context", o.lafan1_context, Bounds<int64_t>::at_least(1));
+  Section tr = s.section("transition");
+  o.transition.context = tr.integer("context", o.transition.context, Bounds<int64_t>::at_least(1));
+  o.transition.min_gap = tr.integer("min_gap", o.transition.min_gap, Bounds<int64_t>::at_least(1));
+  o.transition.max_gap = tr.integer("max_gap", o.transition.max_gap, Bounds<int64_t>::at_least(1));
+  o.transition.weighting = tr.choice("weighting", o.transition.weighting, {"uniform", "inverse"}, "weighting");
+  if (o.transition.max_gap < o.transition.min_gap) {
+    tr.report("max_gap", "must be >= min_gap (" + std::to_string(o.transition.min_gap) + "), got " + std::to_string(o.transition.max_gap));
+  }
+  tr.finish();
   Section d = s.section("dba");
   o.dba.sigma0 = d.number("sigma0", o.dba.sigma0, Bounds<double>{0.01, 1000.0, false});
   o.dba.num_scales = static_cast<int>(d.integer("num_scales", o.dba.num_scales, Bounds<int64_t>::between(1, 64)));
@@ -154,6 +168,11 @@ nlohmann::json schedule_to_json(const schedules::ScheduleOptions& o) {
           {"interval", o.interval},
           {"lafan1_gap", o.lafan1_gap},
           {"lafan1_context", o.lafan1_context},
+          {"transition",
+           {{"context", o.transition.context},
+            {"min_gap", o.transition.min_gap},
+            {"max_gap", o.transition.max_gap},
+            {"weighting", o.transition.weighting}}},
           {"dba",
            {{"sigma0", o.dba.sigma0},
             {"num_scales", o.dba.num_scales},
@@ -217,7 +236,10 @@ nlohmann::json to_json(const RunConfig& c) {
                          {"test_fraction", c.data.test_fraction},
                          {"test_pattern", c.data.test_pattern},
                          {"val_fraction", c.data.val_fraction},
-                         {"split_seed", c.data.split_seed}};
+                         {"split_seed", c.data.split_seed},
+                         {"mirror", c.data.mirror},
+                         {"mirror_world_axis", c.data.mirror_world_axis},
+                         {"mirror_local_axis", c.data.mirror_local_axis}};
   const auto& o = c.train.optim;
   nlohmann::json train = {{"steps", c.train.steps},
                           {"batch_size", c.train.batch_size},
@@ -235,6 +257,8 @@ nlohmann::json to_json(const RunConfig& c) {
                             {"grad_clip", o.grad_clip}}},
                           {"loss", c.train.loss},
                           {"loss_frames", c.train.loss_frames},
+                          {"fk_loss_weight", c.train.fk_loss_weight},
+                          {"val_metric", c.train.val_metric},
                           {"val_every", c.train.val_every},
                           {"log_every", c.train.log_every},
                           {"early_stop_patience", c.train.early_stop_patience},

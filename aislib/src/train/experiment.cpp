@@ -19,6 +19,7 @@
 #include "aislib/config/paths.h"
 #include "aislib/core/files.h"
 #include "aislib/core/logging.h"
+#include "aislib/core/provenance.h"
 #include "aislib/eval/lafan1.h"
 #include "aislib/eval/metrics.h"
 #include "aislib/infer/plot.h"
@@ -41,12 +42,27 @@ std::string run_dir_of(const ExperimentOptions& o, const ExperimentSpec& spec, c
   return (fs::path(o.runs_dir) / spec.name / spec.scale / variant / ("seed" + std::to_string(seed))).string();
 }
 
-int spawn_and_wait_any(std::vector<pid_t>& running) {
+/// Waits for one of `running` to end; returns its exit code (128 + signal) and, in `ended`, its pid.
+int spawn_and_wait_any(std::vector<pid_t>& running, pid_t* ended = nullptr) {
   int status = 0;
   const pid_t pid = ::wait(&status);
   running.erase(std::remove(running.begin(), running.end(), pid), running.end());
+  if (ended != nullptr) *ended = pid;
   if (WIFEXITED(status)) return WEXITSTATUS(status);
   return 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// provenance.json of a run trained by this invocation: the experiment's command, revision and
+/// machine, and this run's training wall time.
+void write_run_provenance(const std::string& dir, const ExperimentProvenance& p, double train_seconds) {
+  const nlohmann::json j = {{"command", p.command},           {"git_revision", p.revision},
+                            {"experiment_started", p.started}, {"machine", p.machine_start},
+                            {"finished", core::utc_now()},     {"train_wall_seconds", train_seconds}};
+  core::write_file_atomic(dir + "/provenance.json", j.dump(2) + "\n");
 }
 
 }  // namespace
@@ -54,16 +70,25 @@ int spawn_and_wait_any(std::vector<pid_t>& running) {
 ExperimentSpec read_experiment(const std::string& path, const std::vector<std::string>& overrides) {
   ExperimentSpec spec;
   spec.source = path;
-  std::vector<std::string> run_overrides;
-  std::string scale_override;
+  // "experiment.*" overrides edit the experiment block itself ("scale=NAME" is short for
+  // experiment.scale=NAME); everything else overrides every run's config. A variant name may hold
+  // dots (random_0.8), so experiment.variants.NAME=[...] is applied after the block is read.
+  std::vector<std::string> run_overrides, experiment_overrides;
+  std::vector<std::pair<std::string, std::string>> variant_overrides;
+  const std::string variants_prefix = "experiment.variants.";
   for (const auto& o : overrides) {
+    const auto eq = o.find('=');
     if (o.rfind("scale=", 0) == 0) {
-      scale_override = o.substr(6);
+      experiment_overrides.push_back("experiment." + o);
+    } else if (o.rfind(variants_prefix, 0) == 0 && eq != std::string::npos && eq > variants_prefix.size()) {
+      variant_overrides.emplace_back(o.substr(variants_prefix.size(), eq - variants_prefix.size()), o.substr(eq + 1));
+    } else if (o.rfind("experiment.", 0) == 0) {
+      experiment_overrides.push_back(o);
     } else {
       run_overrides.push_back(o);
     }
   }
-  auto doc = load_document(path);
+  auto doc = load_document(path, experiment_overrides);
   config::Diagnostics diag;
   auto root = doc.root(diag);
   auto ex = root.section("experiment");
@@ -81,7 +106,6 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
   auto scales = ex.section("scales");
   std::vector<std::string> scale_names = scales.keys();
   spec.scale = ex.string("scale", scale_names.empty() ? "default" : scale_names.front());
-  if (!scale_override.empty()) spec.scale = scale_override;
   if (const auto problem = config::path_component_problem(spec.scale); !problem.empty()) {
     ex.report("scale", problem);
   }
@@ -97,10 +121,23 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
   }
   scales.finish();
   auto variants = ex.section("variants");
-  for (const auto& name : variants.keys()) {
-    spec.variants.push_back({name, variants.strings(name, {})});
-    if (const auto problem = config::path_component_problem(name); !problem.empty()) {
-      variants.report(name, "variant name " + problem);
+  for (const auto& name : variants.keys()) spec.variants.push_back({name, variants.strings(name, {})});
+  for (const auto& [name, value] : variant_overrides) {
+    // The value is read as YAML, as any override's: a list of key=value strings.
+    auto one = config::Document::from_string("value: " + value, "override 'experiment.variants." + name + "'");
+    config::Diagnostics value_diag;
+    auto list = one.root(value_diag).strings("value", {});
+    value_diag.throw_if_any("override 'experiment.variants." + name + "'");
+    auto it = std::find_if(spec.variants.begin(), spec.variants.end(), [&](const Variant& v) { return v.name == name; });
+    if (it == spec.variants.end()) {
+      spec.variants.push_back({name, list});
+    } else {
+      it->overrides = list;
+    }
+  }
+  for (const auto& v : spec.variants) {
+    if (const auto problem = config::path_component_problem(v.name); !problem.empty()) {
+      variants.report(v.name, "variant name " + problem);
     }
   }
   variants.finish();
@@ -207,6 +244,11 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
   }
   const ExperimentSpec& spec = options.task >= 0 ? task_spec : spec_in;
   ExperimentResult result;
+  const auto started = std::chrono::steady_clock::now();
+  result.provenance.command = options.command_line;
+  result.provenance.revision = core::git_revision();
+  result.provenance.started = core::utc_now();
+  result.provenance.machine_start = core::describe(core::machine_info());
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int jobs = std::max(1, options.jobs);
 
@@ -227,7 +269,17 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
   if (jobs > 1 && !options.ais_binary.empty() && todo.size() > 1) {
     // Independent runs in parallel processes, the cores split between them.
     std::vector<pid_t> running;
+    std::map<pid_t, std::pair<std::string, std::chrono::steady_clock::time_point>> started_runs;
     int failures = 0;
+    auto wait_one = [&] {
+      pid_t pid = 0;
+      const int rc = spawn_and_wait_any(running, &pid);
+      if (auto it = started_runs.find(pid); it != started_runs.end()) {
+        if (rc == 0) write_run_provenance(it->second.first, result.provenance, seconds_since(it->second.second));
+        started_runs.erase(it);
+      }
+      return rc;
+    };
     for (const auto& [variant, cfg] : spec.runs) {
       const std::string dir = run_dir_of(options, spec, variant, cfg.train.seed);
       if (fs::exists(dir + "/done")) continue;
@@ -236,7 +288,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
       fs::create_directories(dir);
       const std::string cfg_path = dir + "/config.yaml";
       core::write_file_atomic(cfg_path, config::Document::from_string(to_json(child_cfg).dump()).dump() + "\n");
-      while (static_cast<int>(running.size()) >= jobs) failures += spawn_and_wait_any(running) != 0;
+      while (static_cast<int>(running.size()) >= jobs) failures += wait_one() != 0;
       std::vector<std::string> args = {options.ais_binary, "train", "--config", cfg_path, "--run-dir", dir,
                                        "--resume", "--quiet"};
       std::vector<char*> argv;
@@ -248,8 +300,9 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
       }
       core::log_info("{}: training in process {}", cfg.name, pid);
       running.push_back(pid);
+      started_runs[pid] = {dir, std::chrono::steady_clock::now()};
     }
-    while (!running.empty()) failures += spawn_and_wait_any(running) != 0;
+    while (!running.empty()) failures += wait_one() != 0;
     if (failures > 0) throw core::Error(core::ErrorClass::kGeneric, fmt::format("{} training run(s) failed", failures));
   }
 
@@ -310,8 +363,10 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
         const std::string name = cfg.name;
         to.on_log = [&options, name](const nlohmann::json& j) { options.on_log(name, j); };
       }
+      const auto train_start = std::chrono::steady_clock::now();
       auto tr = train(cfg, *data, to);
       if (tr.interrupted) throw core::Error(core::ErrorClass::kGeneric, cfg.name + " was interrupted");
+      write_run_provenance(dir, result.provenance, seconds_since(train_start));
     }
     // 2. Evaluate (cached in the run directory).
     const std::string eval_path = dir + "/eval.json";
@@ -384,21 +439,30 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
       auto predictor = eval::make_baseline(b);
       for (const auto& set : sets) result.scores[b][set.name].push_back(evaluate(predictor, data->schema, set, cfg.eval.batch_size));
       if (bench) {
-        // Through the pose space like a model: slerp and zero_velocity then equal the benchmark's
-        // Interp and Zero-V (keys at frames 9 and 10+n).
-        score_lafan1(b, *bench, eval::lafan1_from_predictor(predictor, data->schema, data->normalizer), nullptr);
+        // The benchmark's own Zero-V and Interp where it defines them (as ais eval scores them);
+        // the other baselines through the pose space like a model.
+        auto benchmark = eval::lafan1_baseline(b);
+        score_lafan1(b, *bench,
+                     benchmark ? *benchmark : eval::lafan1_from_predictor(predictor, data->schema, data->normalizer),
+                     nullptr);
       }
       if (std::find(result.rows.begin(), result.rows.end(), b) == result.rows.end()) result.rows.push_back(b);
     }
   }
+  result.provenance.wall_seconds = seconds_since(started);
+  result.provenance.load_end = core::machine_info().load1;
   result.markdown = format_markdown(result, spec.name + " (" + spec.scale + ")");
   result.csv = format_csv(result);
   if (options.task >= 0) return result;  // array tasks leave the table to --collect
   fs::create_directories(options.results_dir);
-  const std::string base = (fs::path(options.results_dir) / spec.name).string();
+  const std::string base = experiment_results_base(spec, options);
   core::write_file_atomic(base + ".md", result.markdown);
   core::write_file_atomic(base + ".csv", result.csv);
   return result;
+}
+
+std::string experiment_results_base(const ExperimentSpec& spec, const ExperimentOptions& options) {
+  return (fs::path(options.results_dir) / (spec.name + "-" + spec.scale)).string();
 }
 
 namespace {
@@ -424,8 +488,26 @@ std::string pretty_set(const std::string& s) {
 }
 }  // namespace
 
+namespace {
+/// The provenance lines, as `prefix key: value` (markdown list or CSV comments).
+std::string provenance_lines(const ExperimentProvenance& p, const std::string& prefix) {
+  if (p.revision.empty()) return "";
+  std::string out;
+  out += prefix + "written by: `" + (p.command.empty() ? std::string("ais run") : p.command) + "`\n";
+  out += prefix + "revision: " + p.revision + "\n";
+  out += prefix + "started: " + p.started + "\n";
+  out += prefix + "wall time: " + core::format_duration(p.wall_seconds) + "\n";
+  out += prefix + "machine: " + p.machine_start + " at the start" +
+         (p.load_end >= 0 ? fmt::format(", {:.2f} at the end", p.load_end) : std::string()) + "\n";
+  return out;
+}
+}  // namespace
+
 std::string format_markdown(const ExperimentResult& r, const std::string& title) {
   std::string out = "### " + title + "\n";
+  if (const auto lines = provenance_lines(r.provenance, "- "); !lines.empty()) {
+    out += "\n<!-- written by ais run: do not edit by hand -->\n" + lines;
+  }
   if (r.sets.empty()) out += "\n(no Algo/Rand/Prod sets)\n";
   if (!r.sets.empty()) out += "\n| Model |";
   std::string rule = "|---|";
@@ -511,7 +593,7 @@ std::string format_markdown(const ExperimentResult& r, const std::string& title)
 }
 
 std::string format_csv(const ExperimentResult& r) {
-  std::string out = "model,set,metric,mean,std,seeds\n";
+  std::string out = provenance_lines(r.provenance, "# ") + "model,set,metric,mean,std,seeds\n";
   for (const auto& row : r.rows) {
     for (const auto& s : r.sets) {
       auto it = r.scores.find(row);

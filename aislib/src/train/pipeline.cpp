@@ -47,19 +47,31 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
   if (out.train.empty()) throw core::DataError("the split leaves no training clips");
   if (out.val.empty()) out.val = out.train;  // tiny datasets: validate on training clips
 
-  std::vector<torch::Tensor> stats;
-  for (int i : out.train) {
-    const auto& c = clips[i];
+  out.clips = std::move(clips);
+  out.normalizer = rig::Normalizer::fit(training_windows(out, window), out.schema);
+  return out;
+}
+
+std::vector<torch::Tensor> training_windows(const PreparedData& data, int64_t window) {
+  std::vector<torch::Tensor> windows;
+  for (int i : data.train) {
+    const auto& c = data.clips[i];
     const int64_t n = c.num_frames();
     const int64_t len = std::min(window, n);
     for (int64_t s = 0; s + len <= n; s += std::max<int64_t>(1, len / 2)) {
-      stats.push_back(
-          rig::make_root_relative(c.pose.narrow(0, s, len), c.schema, c.root_controller));
+      windows.push_back(rig::make_root_relative(c.pose.narrow(0, s, len), c.schema, c.root_controller));
     }
   }
-  out.normalizer = rig::Normalizer::fit(stats, out.schema);
-  out.clips = std::move(clips);
-  return out;
+  return windows;
+}
+
+void add_mirrored_training_clips(PreparedData& data, const rig::MirrorOptions& options, int64_t window) {
+  const auto train = data.train;
+  for (int i : train) {
+    data.clips.push_back(rig::mirror_clip(data.clips[i], options));
+    data.train.push_back(static_cast<int>(data.clips.size()) - 1);
+  }
+  data.normalizer = rig::Normalizer::fit(training_windows(data, window), data.schema);
 }
 
 torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int64_t length) {
@@ -77,7 +89,7 @@ std::vector<int64_t> window_production_keys(const rig::Clip& clip, int64_t start
 }
 
 std::vector<int64_t> window_keys(const schedules::Schedule& schedule, const rig::Clip& clip,
-                                 int64_t start, const torch::Tensor& pose, schedules::Rng& rng) {
+                                 int64_t start, torch::Tensor& pose, schedules::Rng& rng) {
   schedules::ScheduleInput input;
   input.pose = pose;
   rig::Clip view;
@@ -86,7 +98,9 @@ std::vector<int64_t> window_keys(const schedules::Schedule& schedule, const rig:
     view.production_keys = window_production_keys(clip, start, pose.size(0));
     input.clip = &view;
   }
-  return schedule.select(input, rng);
+  auto keys = schedule.select(input, rng);
+  if (schedule.truncates() && !keys.empty() && keys.back() + 1 < pose.size(0)) pose = pose.narrow(0, 0, keys.back() + 1);
+  return keys;
 }
 
 Batch collate(const std::vector<torch::Tensor>& poses,

@@ -18,14 +18,17 @@
 #include "aislib/core/files.h"
 #include "aislib/core/lock.h"
 #include "aislib/core/logging.h"
+#include "aislib/core/provenance.h"
 #include "aislib/core/progress.h"
 #include "aislib/core/threads.h"
 #include "aislib/data/dataset.h"
+#include "aislib/eval/lafan1.h"
 #include "aislib/eval/metrics.h"
 #include "aislib/models/builder.h"
 #include "aislib/models/checkpoint.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/train/distributed.h"
+#include "aislib/train/fk_loss.h"
 #include "aislib/train/loss.h"
 #include "aislib/train/optimizer.h"
 
@@ -108,6 +111,63 @@ double validate(models::ModelImpl& model, const std::vector<Batch>& batches) {
   }
   model.train(was_training);
   return count ? total / static_cast<double>(count) : 0.0;
+}
+
+/// Validation by the LaFAN1 protocol (train.val_metric = lafan1_l2p): statistics from the training
+/// clips' files, windows from the validation clips' files (held out of the training subjects).
+std::optional<eval::Lafan1Benchmark> lafan1_validation(const RunConfig& config, const PreparedData& data) {
+  if (config.train.val_metric != "lafan1_l2p") return std::nullopt;
+  auto files_of = [&](const std::vector<int>& clips) {
+    std::vector<std::string> files;
+    for (int i : clips) {
+      const auto& source = data.clips[i].source;
+      if (source.empty()) {
+        throw core::Error(core::ErrorClass::kConfig,
+                          "train.val_metric: lafan1_l2p needs clips read from LaFAN1 BVH files (data.source: files)");
+      }
+      if (std::find(files.begin(), files.end(), source) == files.end()) files.push_back(source);
+    }
+    return files;
+  };
+  return eval::load_lafan1(files_of(data.train), files_of(data.val));
+}
+
+double validate_lafan1(models::ModelImpl& model, const eval::Lafan1Benchmark& bench, const PreparedData& data) {
+  const bool was_training = model.is_training();
+  model.eval();
+  eval::Predictor predictor = [&model](const rig::MaskedBatch& batch, const rig::RigSchema&) {
+    torch::NoGradGuard no_grad;
+    return model.forward(batch).p_pred;
+  };
+  double total = 0;
+  const auto results = eval::evaluate_lafan1(bench, eval::lafan1_from_predictor(predictor, data.schema, data.normalizer));
+  for (const auto& r : results) total += r.l2p;
+  model.train(was_training);
+  return results.empty() ? 0.0 : total / static_cast<double>(results.size());
+}
+
+/// The forward-kinematics position loss of a run (train.fk_loss_weight > 0): the skeleton of the
+/// first training clip (as the benchmark uses the first window's offsets for every window) and
+/// the per-coordinate position std of up to 512 training windows.
+struct FkTerm {
+  FkLayout layout;
+  torch::Tensor position_std;
+};
+
+std::optional<FkTerm> fk_term(const RunConfig& config, const PreparedData& data) {
+  if (config.train.fk_loss_weight <= 0) return std::nullopt;
+  const auto& first = data.clips.at(data.train.front());
+  if (!first.skeleton) {
+    throw core::Error(core::ErrorClass::kConfig,
+                      "train.fk_loss_weight > 0 needs skeleton clips (BVH); '" + first.name + "' has no skeleton");
+  }
+  FkTerm term{FkLayout::from(*first.skeleton, data.schema), {}};
+  auto windows = training_windows(data, config.data.window);
+  std::vector<torch::Tensor> sample;
+  const size_t stride = std::max<size_t>(1, windows.size() / 512);
+  for (size_t i = 0; i < windows.size(); i += stride) sample.push_back(windows[i]);
+  term.position_std = fk_position_std(sample, term.layout);
+  return term;
 }
 
 struct TrainingState {
@@ -224,27 +284,6 @@ double learning_rate(const OptimConfig& o, int64_t step, int64_t total) {
   return min_lr + 0.5 * (o.lr - min_lr) * (1.0 + std::cos(M_PI * progress));
 }
 
-std::string git_revision() {
-  const std::string cmd =
-      std::string("git -C '") + AISLIB_SOURCE_ROOT + "' rev-parse HEAD 2>/dev/null";
-  std::string out;
-  if (FILE* p = ::popen(cmd.c_str(), "r")) {
-    char buf[128];
-    while (std::fgets(buf, sizeof(buf), p)) out += buf;
-    ::pclose(p);
-  }
-  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
-  if (out.empty()) return "unknown";
-  const std::string dirty_cmd =
-      std::string("git -C '") + AISLIB_SOURCE_ROOT + "' status --porcelain -uno 2>/dev/null";
-  if (FILE* p = ::popen(dirty_cmd.c_str(), "r")) {
-    char buf[8];
-    if (std::fgets(buf, sizeof(buf), p)) out += "-dirty";
-    ::pclose(p);
-  }
-  return out;
-}
-
 void write_run_metadata(const std::string& run_dir, const RunConfig& config) {
   fs::create_directories(run_dir);
   const auto resolved = to_json(config);
@@ -254,7 +293,7 @@ void write_run_metadata(const std::string& run_dir, const RunConfig& config) {
   char host[256] = {0};
   ::gethostname(host, sizeof(host) - 1);
   nlohmann::json meta = {
-      {"git_revision", git_revision()},
+      {"git_revision", core::git_revision()},
       {"seed", config.train.seed},
       {"torch_version",
        fmt::format("{}.{}.{}", TORCH_VERSION_MAJOR, TORCH_VERSION_MINOR, TORCH_VERSION_PATCH)},
@@ -324,7 +363,9 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
     result.last_checkpoint = last_link;
     return result;
   }
-  const auto val = validation_batches(config, data);
+  const auto val_lafan1 = lafan1_validation(config, data);
+  const auto val = val_lafan1 ? std::vector<Batch>{} : validation_batches(config, data);
+  const auto fk = fk_term(config, data);
   auto schedule = schedules::make_schedule(config.schedule);
 
   auto save = [&](const std::string& why) {
@@ -396,6 +437,12 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
         schedules::derive_seed(tc.seed, static_cast<uint64_t>(st.step) + (1ull << 40)));
     auto out = model->forward_train(batch.masked, batch.target);
     auto l = loss->forward(out.p_pred, batch.target, batch.masked.valid, batch.masked.keymask);
+    if (fk) {
+      const auto frames = loss_frame_mask(batch.masked.valid, batch.masked.keymask, loss->options.frames());
+      l = l + tc.fk_loss_weight * fk_position_l1(data.normalizer.denormalise(out.p_pred),
+                                                 data.normalizer.denormalise(batch.target), fk->layout,
+                                                 fk->position_std, frames);
+    }
     double lv = 0;
     // Scaled to this rank's share of the global batch's frames (the identity in one process).
     l = distributed_loss(
@@ -440,7 +487,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
     progress.update(st.step, fmt::format("loss {:.4f} lr {:.2e}", lv, lr),
                     static_cast<double>(steps_here * tc.batch_size));
     if (st.step % tc.val_every == 0 || st.step == tc.steps) {
-      const double v = validate(*model, val);
+      const double v = val_lafan1 ? validate_lafan1(*model, *val_lafan1, data) : validate(*model, val);
       const bool improved = v < st.best_val;
       if (improved) {
         st.best_val = v;
@@ -448,14 +495,14 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
       } else {
         ++st.bad_validations;
       }
-      nlohmann::json rec = {{"step", st.step}, {"val_stl1", v}, {"best_val_stl1", st.best_val}};
+      nlohmann::json rec = {{"step", st.step}, {"val_" + tc.val_metric, v}, {"best_val_" + tc.val_metric, st.best_val}};
       if (writer) append_jsonl(metrics_path, rec);
       if (options.on_log && writer) options.on_log(rec);
       save("validation");
       if (improved && writer) {
         models::save_checkpoint(dir + "/best.ckpt", *model, config.model, data.schema,
                                 &data.normalizer,
-                                {{"step", st.step}, {"val_stl1", v}, {"run", config.name}});
+                                {{"step", st.step}, {"val_" + tc.val_metric, v}, {"run", config.name}});
       }
       if (tc.early_stop_patience > 0 && st.bad_validations >= tc.early_stop_patience) {
         result.stopped_early = true;
@@ -489,8 +536,15 @@ PreparedData load_training_data(const RunConfig& config) {
   } else {
     clips = generate_training_clips(config.data);
   }
-  return prepare_data(std::move(clips), config.data.test_fraction, config.data.test_pattern,
-                      config.data.val_fraction, config.data.split_seed, config.data.window);
+  auto data = prepare_data(std::move(clips), config.data.test_fraction, config.data.test_pattern,
+                           config.data.val_fraction, config.data.split_seed, config.data.window);
+  if (config.data.mirror) {
+    rig::MirrorOptions mirror;
+    mirror.world_axis = config.data.mirror_world_axis;
+    mirror.local_axis = config.data.mirror_local_axis;
+    add_mirrored_training_clips(data, mirror, config.data.window);
+  }
+  return data;
 }
 
 }  // namespace aislib::train

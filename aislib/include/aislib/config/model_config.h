@@ -87,6 +87,11 @@ struct DiffusionConfig {
 struct HeadConfig {
   std::string name = "ais";  ///< a registered head (models::head_registry())
   MlpConfig mlp;
+  /// ais, interp_only, interp_offset: alpha = sigmoid(MLP^alpha(h) + logit(w_t)), with the last
+  /// layers of MLP^alpha, MLP^beta (bias -4) and the offset MLP zero at initialisation, so the head
+  /// starts at linear interpolation between the keyposes (alpha = w_t; beta ~ 0.02 or offset 0).
+  /// Not in the paper (its alpha has no prior); off by default. Other heads refuse it.
+  bool interpolation_prior = false;
   DiffusionConfig condmdi;  ///< used when name = condmdi
 };
 
@@ -114,6 +119,10 @@ struct ModelConfig {
   HeadConfig head;
   /// Writes the input keyposes back into p_pred at key frames (exact keypose fidelity).
   bool enforce_keyposes = true;
+  /// Two time features appended to S0 for the encoder: w_t (the position between the surrounding
+  /// keyposes) and log(1 + r(t) - l(t)) / 4 (the gap's length). Not in the paper (S0 = [pose or 0,
+  /// mask]); off by default.
+  bool time_features = false;
 };
 
 /// The names a model config may choose from (filled from the registries by the models layer,

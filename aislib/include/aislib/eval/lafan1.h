@@ -116,9 +116,17 @@ std::vector<Lafan1GapResult> evaluate_lafan1(const Lafan1Benchmark& bench,
 
 /// Zero-V: every transition frame repeats frame past-1.
 Lafan1Predictor lafan1_zero_velocity();
-/// Interp: root LERP and local-quaternion SLERP between frames past-1 and past+gap at weights
-/// linspace(0, 1, gap+2) without the ends.
+/// Interp, as the benchmark's utils.interpolate_local: root LERP and local-quaternion SLERP
+/// between frames past-1 and past+gap at the float32 weights linspace(0, 1, gap+2) without the
+/// ends; both keys and every result normalised (q / (|q| + 1e-8)), plain lerp where
+/// 1 - |q0·q1| < 0.01.
 Lafan1Predictor lafan1_interp();
+
+/// The benchmark's own definition of a classical baseline of make_baseline's names
+/// (case-insensitive): "zero_velocity" / "step" -> Zero-V, "slerp" -> Interp. The others (linear,
+/// spline, ...) have none and give std::nullopt: score them through lafan1_from_predictor. Every
+/// path that scores a baseline on LaFAN1 (ais eval, ais run) takes it from here.
+std::optional<Lafan1Predictor> lafan1_baseline(const std::string& name);
 
 /// The rig of LaFAN1 poses, laid out as rig::clip_from_bvh does: one controller per joint named
 /// after it with "rotate" (6D), and "translate" before it on the root.

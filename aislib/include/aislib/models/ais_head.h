@@ -2,7 +2,8 @@
 // The AIS layer (paper eqs. alpha..blend): alpha = sigmoid(MLP^alpha(h)),
 // p_interp = (1 - alpha) p_prev + alpha p_next, p_synth = MLP^synth(h), beta =
 // sigmoid(MLP^beta(h)), p_pred = (1 - beta) p_interp + beta p_synth; per frame and per pose
-// dimension (rotations are interpolated in the 6D space like every other slot).
+// dimension (rotations are interpolated in the 6D space like every other slot). With
+// HeadOptions::interpolation_prior (not in the paper) alpha = sigmoid(MLP^alpha(h) + logit(w_t)).
 
 #include <torch/nn/pimpl.h>
 

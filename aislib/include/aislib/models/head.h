@@ -48,6 +48,9 @@ struct HeadOptions {
   TORCH_ARG(int64_t, mlp_width) = 256;
   TORCH_ARG(std::string, mlp_activation) = "relu";
   TORCH_ARG(double, mlp_dropout) = 0.0;
+  /// ais, interp_only, interp_offset: start at linear interpolation
+  /// (config::HeadConfig::interpolation_prior).
+  TORCH_ARG(bool, interpolation_prior) = false;
   /// The settings of the diffusion head (condmdi); other heads ignore them.
   TORCH_ARG(config::DiffusionConfig, diffusion) = {};
 };
@@ -74,6 +77,15 @@ MlpOptions head_mlp_options(const HeadOptions& options);
 
 /// "<Name>(H=.., D=.. with R 6D blocks, mlp: depth=.., width=.., activation=.., dropout=..)".
 void print_head(std::ostream& stream, const std::string& name, const HeadOptions& options);
+
+/// The interpolation prior (HeadOptions::interpolation_prior): logit(w_t) [B, N, 1], clamped
+/// (w = 0 at keyposes, where p_prev = p_next and alpha does not matter), to add to alpha's logits
+/// so that alpha = w_t where the MLP outputs 0.
+torch::Tensor interpolation_prior_logits(const rig::MaskedBatch& batch, torch::ScalarType type);
+
+/// Sets the last linear layer of `mlp` to weights 0 and biases `bias`: at initialisation its
+/// output is the constant `bias` (the interpolation prior's starting point).
+void zero_last_layer(Mlp& mlp, double bias = 0.0);
 
 /// p_prev + a * (p_next - p_prev): the paper's (1 - a) p_prev + a p_next, written so that it is
 /// exactly p_prev where p_prev == p_next (at keyposes), whatever a. a broadcasts ([B,N,D] or

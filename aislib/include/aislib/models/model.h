@@ -18,7 +18,16 @@ struct ModelOptions {
   /// Write the input keyposes back into p_pred at key frames, so that they are reproduced exactly
   /// (default on: animators' keys must not move).
   TORCH_ARG(bool, enforce_keyposes) = true;
+  /// Append the time features [w_t, log(1 + r(t) - l(t)) / 4] to S0 before the encoder (which is
+  /// then built for D + 3 inputs). See config::ModelConfig::time_features.
+  TORCH_ARG(bool, time_features) = false;
 };
+
+/// The number of time features ModelOptions::time_features appends to S0.
+constexpr int64_t kTimeFeatures = 2;
+
+/// S0 [B, N, D+1] with the time features of `batch` appended: [B, N, D+1+kTimeFeatures].
+torch::Tensor with_time_features(const rig::MaskedBatch& batch);
 
 class ModelImpl : public torch::nn::Module {
  public:

@@ -42,6 +42,7 @@ class AugmentedSchedule : public Schedule {
   std::string name() const override { return base_->name(); }
   std::string describe() const override;
   bool deterministic() const override { return false; }
+  bool truncates() const override { return base_->truncates(); }
   std::vector<int64_t> select(const ScheduleInput& input, Rng& rng) const override;
   const Schedule& base() const { return *base_; }
   const AugmentationParams& params() const { return params_; }

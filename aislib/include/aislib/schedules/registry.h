@@ -10,13 +10,14 @@
 #include "aislib/schedules/augmentation.h"
 #include "aislib/schedules/dba.h"
 #include "aislib/schedules/schedule.h"
+#include "aislib/schedules/transition.h"
 
 namespace aislib::schedules {
 
 /// Plain options of every built-in schedule; only the fields of the named schedule are used.
 /// (YAML maps onto these fields one to one.)
 struct ScheduleOptions {
-  std::string name = "dba";  ///< dba | random | uniform | lafan1 | production
+  std::string name = "dba";  ///< dba | random | uniform | lafan1 | transition | production
   DbaOptions dba;            ///< dba
   /// 0 = none; 1, 2, 3 = the paper's augmentation levels, applied on top of the named schedule.
   int augmentation = 0;
@@ -24,6 +25,7 @@ struct ScheduleOptions {
   int64_t interval = 5;         ///< uniform: k >= 1
   int64_t lafan1_gap = -1;      ///< lafan1: transition length n (-1: fill the sequence)
   int64_t lafan1_context = 10;  ///< lafan1: past context frames C
+  TransitionOptions transition;  ///< transition: context, sampled gap, target, no future
 
   /// Throws core::Error (kConfig) listing every invalid field at once.
   void validate() const;

@@ -51,6 +51,9 @@ class Schedule {
   /// Sorted, unique keypose indices in [0, N-1] that include 0 and N-1. Throws DataError when
   /// N < 2 or when the input lacks what the schedule needs.
   virtual std::vector<int64_t> select(const ScheduleInput& input, Rng& rng) const = 0;
+  /// True when the sequence ends at the last keypose: frames after it are dropped (the
+  /// `transition` schedule's layout has no future). select() then need not return N-1.
+  virtual bool truncates() const { return false; }
 };
 
 using SchedulePtr = std::shared_ptr<const Schedule>;

@@ -31,6 +31,11 @@ struct DataConfig {
   std::string test_pattern;    ///< if set, clips whose name contains it are the test set
   double val_fraction = 0.05;  ///< share of training clips used for validation
   uint64_t split_seed = 0;
+  /// Add a left/right mirrored copy of every training clip (rig/mirror.h; skeleton clips only),
+  /// the LaFAN1 literature's augmentation. Validation and test clips are never mirrored.
+  bool mirror = false;
+  std::string mirror_world_axis = "x";     ///< see rig::MirrorOptions
+  std::string mirror_local_axis = "auto";  ///< see rig::MirrorOptions
 };
 
 struct OptimConfig {
@@ -53,6 +58,13 @@ struct TrainConfig {
   OptimConfig optim;
   std::string loss = "uncertainty";   ///< uncertainty | l1
   std::string loss_frames = "all";    ///< all | non_keyposes
+  /// Weight of the forward-kinematics position loss (train/fk_loss.h) added to the pose loss;
+  /// 0 = off (the paper). Skeleton clips only.
+  double fk_loss_weight = 0.0;
+  /// What validation (best checkpoint, early stopping) measures: "stl1" on the validation windows
+  /// with the training schedule's keyposes, or "lafan1_l2p": the LaFAN1 protocol's L2P, averaged
+  /// over its gaps, on windows of the validation clips (held out of the training subjects).
+  std::string val_metric = "stl1";
   int64_t val_every = 250;            ///< validate (and checkpoint) every this many steps
   int64_t log_every = 25;
   int64_t early_stop_patience = 0;    ///< validations without improvement before stopping; 0 = off

@@ -1,7 +1,7 @@
 #pragma once
 // Experiments: a base config + a scale + named variants + seeds, expanded into runs, trained
 // (finished runs skipped, interrupted ones resumed), evaluated on the Algo, Rand and Prod sets and
-// summarised in a paper-style table (results/NAME.md and .csv).
+// summarised in a paper-style table (results/NAME-SCALE.md and .csv, with their provenance).
 //
 //   experiment:
 //     name: table_a_heads
@@ -82,6 +82,19 @@ struct ExperimentOptions {
   /// Only run `task` (an index into spec.runs, e.g. $SLURM_ARRAY_TASK_ID): train and evaluate it,
   /// write no table (`ais run --task I`). -1: every run.
   int task = -1;
+  /// The command that started the experiment, recorded beside the results (provenance).
+  std::string command_line;
+};
+
+/// Where a table comes from; written at the top of results/NAME-SCALE.md and .csv, and (per
+/// run trained by this invocation) into the run's provenance.json.
+struct ExperimentProvenance {
+  std::string command;
+  std::string revision;  ///< git revision, "-dirty" when the tree had changes
+  std::string started;   ///< UTC, ISO 8601
+  std::string machine_start;  ///< cores, CPU, host, load at the start (core::describe)
+  double load_end = -1;       ///< 1-minute load average at the end
+  double wall_seconds = 0;
 };
 
 /// The run directory of run i of an experiment (runs_dir/NAME/SCALE/VARIANT/seedS).
@@ -95,9 +108,13 @@ struct ExperimentResult {
   /// LaFAN1 protocol (eval.sets contains lafan1): row -> gap -> (l2p, l2q, npss) over seeds.
   std::map<std::string, std::map<int64_t, std::vector<std::array<double, 3>>>> lafan1;
   int64_t lafan1_windows = 0;
+  ExperimentProvenance provenance;
   std::string markdown;
   std::string csv;
 };
+
+/// results/NAME-SCALE (without extension): the table's files for a spec.
+std::string experiment_results_base(const ExperimentSpec& spec, const ExperimentOptions& options);
 
 ExperimentResult run_experiment(const ExperimentSpec& spec, const ExperimentOptions& options);
 

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "aislib/rig/clip.h"
+#include "aislib/rig/mirror.h"
 #include "aislib/rig/masking.h"
 #include "aislib/schedules/schedule.h"
 
@@ -33,6 +34,14 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
                           const std::string& test_pattern, double val_fraction, uint64_t split_seed,
                           int64_t window);
 
+/// The root-relative, unnormalised training windows the normaliser is fitted on: `window`
+/// frames (the clip if shorter) every window/2 frames of every training clip.
+std::vector<torch::Tensor> training_windows(const PreparedData& data, int64_t window);
+
+/// Appends the left/right mirror (rig::mirror_clip) of every training clip to the training set
+/// and refits the normaliser on them all. Validation and test clips stay as they are.
+void add_mirrored_training_clips(PreparedData& data, const rig::MirrorOptions& options, int64_t window);
+
 struct DataConfig;
 /// The production-style synthetic clips a data config asks for (data.source = generated).
 std::vector<rig::Clip> generate_training_clips(const DataConfig& config);
@@ -45,9 +54,10 @@ torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int
 std::vector<int64_t> window_production_keys(const rig::Clip& clip, int64_t start, int64_t length);
 
 /// The schedule's keyposes of one window: `pose` is its window_pose(); the clip's production keys,
-/// when it has some, are shifted to window frames for the `production` schedule.
+/// when it has some, are shifted to window frames for the `production` schedule. A schedule that
+/// truncates (Schedule::truncates) also cuts `pose` after its last keypose.
 std::vector<int64_t> window_keys(const schedules::Schedule& schedule, const rig::Clip& clip,
-                                 int64_t start, const torch::Tensor& pose, schedules::Rng& rng);
+                                 int64_t start, torch::Tensor& pose, schedules::Rng& rng);
 
 struct Batch {
   int64_t step = 0;

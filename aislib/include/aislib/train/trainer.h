@@ -56,7 +56,4 @@ double learning_rate(const OptimConfig& optim, int64_t step, int64_t total_steps
 /// Writes the config, the git revision, the seed and the environment into a run directory.
 void write_run_metadata(const std::string& run_dir, const RunConfig& config);
 
-/// The source tree's git revision ("unknown" outside a checkout).
-std::string git_revision();
-
 }  // namespace aislib::train

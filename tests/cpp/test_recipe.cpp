@@ -1,0 +1,215 @@
+// The LaFAN1 recipe's ingredients: left/right mirroring, the benchmark's transition layout as a
+// training schedule, the forward-kinematics position loss, time features and the AIS head's
+// interpolation prior. Small data, no wall clock.
+#include <cmath>
+#include <map>
+
+#include "aislib/data/dataset.h"
+#include "aislib/io/bvh.h"
+#include "aislib/models/builder.h"
+#include "aislib/models/model.h"
+#include "aislib/rig/clip.h"
+#include "aislib/rig/masking.h"
+#include "aislib/rig/mirror.h"
+#include "aislib/schedules/registry.h"
+#include "aislib/schedules/transition.h"
+#include "aislib/train/fk_loss.h"
+#include "aislib/train/pipeline.h"
+#include "support.h"
+
+using namespace aislib;
+
+namespace {
+
+/// The first `frames` frames of a real LaFAN1 clip, as a rig clip.
+rig::Clip lafan1_clip(int frames, const std::string& name = "ground1_subject5") {
+  auto bvh = io::read_bvh(testing::data_dir() + "/lafan1/" + name + ".bvh");
+  bvh.motion.resize(static_cast<size_t>(frames) * bvh.num_channels());
+  bvh.num_frames = frames;
+  return rig::clip_from_bvh(bvh, name);
+}
+
+int64_t joint_index(const rig::Skeleton& sk, const std::string& name) {
+  return std::find(sk.joint_names.begin(), sk.joint_names.end(), name) - sk.joint_names.begin();
+}
+
+}  // namespace
+
+TEST_CASE("mirror partners pair left and right joints by name", "[recipe]") {
+  const std::vector<std::string> names = {"Hips", "LeftUpLeg", "RightUpLeg", "Spine", "hand.L", "hand.R", "Tail"};
+  CHECK(rig::mirror_partners(names) == std::vector<int64_t>{0, 2, 1, 3, 5, 4, 6});
+}
+
+TEST_CASE("mirroring twice gives the clip back", "[recipe]") {
+  const auto clip = lafan1_clip(40);
+  const auto once = rig::mirror_clip(clip);
+  const auto twice = rig::mirror_clip(once);
+  CHECK(once.name == "ground1_subject5_mirror");
+  CHECK((once.pose - clip.pose).abs().max().item<double>() > 0.1);  // it did change
+  CHECK(torch::allclose(twice.pose, clip.pose, 0, 1e-5));
+  CHECK(torch::allclose(twice.skeleton->offsets, clip.skeleton->offsets, 0, 1e-12));
+}
+
+TEST_CASE("a mirrored pose's FK is the reflected FK with left and right exchanged", "[recipe]") {
+  const auto clip = lafan1_clip(30);
+  // LaFAN1's joints are left/right along their local z axis (LeftUpLeg's offset has z = +10.5).
+  const auto partners = rig::mirror_partners(clip.skeleton->joint_names);
+  const auto [axis, mismatch] = rig::mirror_local_axis(*clip.skeleton, partners);
+  CHECK(axis == 2);
+  CHECK(mismatch < 0.01);
+  for (const std::string world : {"x", "z"}) {
+    rig::MirrorOptions options;
+    options.world_axis = world;
+    const auto mirrored = rig::mirror_clip(clip, options);
+    const auto fk = rig::joint_positions(clip);          // [N, J, 3], quaternion FK
+    const auto fk_mirror = rig::joint_positions(mirrored);
+    auto reflected = fk.index_select(1, torch::tensor(partners, torch::kLong)).clone();
+    const int w = world == "x" ? 0 : 2;
+    reflected.select(2, w).neg_();
+    INFO("world axis " << world << ": max |FK(mirror) - W FK| = "
+                       << (fk_mirror - reflected).abs().max().item<double>() << " cm");
+    CHECK(torch::allclose(fk_mirror, reflected, 0, 1e-3));
+  }
+  // The left foot of the mirror is where the reflected right foot was.
+  const auto& sk = *clip.skeleton;
+  CHECK(partners[joint_index(sk, "LeftFoot")] == joint_index(sk, "RightFoot"));
+}
+
+TEST_CASE("mirroring needs a skeleton and left/right names", "[recipe]") {
+  rig::Clip no_skeleton;
+  no_skeleton.name = "curves";
+  CHECK_THROWS_WITH(rig::mirror_clip(no_skeleton), Catch::Contains("needs a skeleton"));
+  auto clip = lafan1_clip(5);
+  for (auto& n : clip.skeleton->joint_names) n = "j" + n.substr(n.size() - 2);  // no Left/Right left
+  CHECK_THROWS_WITH(rig::mirror_clip(clip), Catch::Contains("no joint has a left/right partner"));
+}
+
+TEST_CASE("transition keys follow the benchmark's layout", "[recipe]") {
+  schedules::TransitionOptions o;  // context 10, gaps 5..45
+  schedules::Rng rng(3);
+  std::map<int64_t, int> seen;
+  for (int i = 0; i < 2000; ++i) {
+    const auto keys = schedules::transition_keys(65, o, rng);
+    REQUIRE(keys.size() == 11);
+    for (int64_t t = 0; t < 10; ++t) CHECK(keys[t] == t);
+    const int64_t n = keys.back() - 10;
+    CHECK(n >= 5);
+    CHECK(n <= 45);
+    ++seen[n];
+  }
+  CHECK(seen.size() == 41);  // every gap occurs
+  // A 30-frame sequence holds gaps up to 30 - 10 - 1 = 19 only.
+  for (int i = 0; i < 200; ++i) CHECK(schedules::transition_keys(30, o, rng).back() <= 29);
+  CHECK_THROWS_WITH(schedules::transition_keys(11, o, rng), Catch::Contains("need at least 12 frames"));
+}
+
+TEST_CASE("inverse transition weighting draws gaps with P(n) proportional to 1/n", "[recipe]") {
+  schedules::TransitionOptions o;
+  o.weighting = "inverse";
+  o.min_gap = 1;
+  o.max_gap = 4;
+  schedules::Rng rng(11);
+  std::map<int64_t, int> seen;
+  const int draws = 60000;
+  for (int i = 0; i < draws; ++i) ++seen[schedules::transition_keys(20, o, rng).back() - 10];
+  const double z = 1.0 + 1.0 / 2 + 1.0 / 3 + 1.0 / 4;
+  for (int64_t n = 1; n <= 4; ++n) {
+    const double expected = draws / (static_cast<double>(n) * z);
+    INFO("gap " << n << ": " << seen[n] << " draws, expected " << expected);
+    CHECK(std::abs(seen[n] - expected) < 4 * std::sqrt(expected));  // 4 sigma
+  }
+}
+
+TEST_CASE("training batches of the transition schedule end at the target keyframe", "[recipe]") {
+  auto data = train::prepare_data({lafan1_clip(120), lafan1_clip(120, "obstacles1_subject5")}, 0.0, "",
+                                  0.0, 0, 65);
+  schedules::ScheduleOptions so;
+  so.name = "transition";
+  auto schedule = schedules::make_schedule(so);
+  CHECK(schedule->truncates());
+  for (int64_t step = 0; step < 5; ++step) {
+    const auto batch = train::make_training_batch(data, *schedule, step, 9, 6, 65);
+    for (int64_t b = 0; b < 6; ++b) {
+      const int64_t len = batch.masked.lengths[b].item<int64_t>();
+      const int64_t n = len - 11;
+      INFO("row " << b << " length " << len);
+      CHECK(n >= 5);
+      CHECK(n <= 45);
+      auto keys = batch.masked.keymask[b];
+      CHECK(keys.narrow(0, 0, 10).all().item<bool>());
+      CHECK(keys.narrow(0, 10, n).any().item<bool>() == false);
+      CHECK(keys[len - 1].item<bool>());
+      CHECK(batch.masked.valid[b].sum().item<int64_t>() == len);
+    }
+  }
+}
+
+TEST_CASE("FK positions of the pose vector equal the quaternion FK; the position loss is 0 on the truth",
+          "[recipe]") {
+  const auto clip = lafan1_clip(20);
+  const auto layout = train::FkLayout::from(*clip.skeleton, clip.schema);
+  const auto matrix_fk = train::fk_positions(clip.pose.to(torch::kDouble), layout);
+  CHECK(torch::allclose(matrix_fk, rig::joint_positions(clip), 0, 1e-3));
+  auto pose = clip.pose.unsqueeze(0).clone().requires_grad_(true);
+  const auto mask = torch::ones({1, 20}, torch::kBool);
+  const auto std = train::fk_position_std({clip.pose}, layout);
+  CHECK(std.size(0) == 22 * 3);
+  CHECK(std.min().item<double>() > 0);
+  auto zero = train::fk_position_l1(pose, clip.pose.unsqueeze(0), layout, std, mask);
+  CHECK(zero.item<double>() == Approx(0.0).margin(1e-6));
+  // A 10 cm shift of the root moves every joint by 10 cm along x: the loss is mean(10 / std_x).
+  auto shifted = clip.pose.unsqueeze(0).clone();
+  const int root_t = clip.schema.slice("Hips", "translate").offset;
+  shifted.select(2, root_t).add_(10.0);
+  auto l = train::fk_position_l1(pose, shifted, layout, std, mask);
+  const double want = (10.0 / std.view({22, 3}).select(1, 0)).sum().item<double>() / 66.0;
+  CHECK(l.item<double>() == Approx(want).epsilon(1e-4));
+  l.backward();
+  CHECK(pose.grad().abs().sum().item<double>() > 0);
+}
+
+TEST_CASE("time features hold w_t and the gap's length; the encoder gets D + 3 inputs", "[recipe]") {
+  auto poses = torch::randn({1, 8, 6});
+  auto keymask = rig::keymask_from_indices({0, 3, 7}, 8).unsqueeze(0);
+  auto batch = rig::make_masked_batch(poses, keymask, torch::tensor({8}, torch::kLong));
+  auto s0 = models::with_time_features(batch);
+  REQUIRE(s0.sizes() == torch::IntArrayRef({1, 8, 9}));
+  CHECK(s0[0][2][7].item<float>() == Approx(2.0 / 3.0));                // w at t = 2 in gap 0..3
+  CHECK(s0[0][2][8].item<float>() == Approx(std::log1p(3.0) / 4.0));   // gap length 3
+  CHECK(s0[0][5][8].item<float>() == Approx(std::log1p(4.0) / 4.0));   // gap 3..7
+  CHECK(s0[0][3][7].item<float>() == 0.0f);                             // a keypose
+  config::ModelConfig c;
+  c.encoder.bilstm.hidden = 8;
+  c.encoder.bilstm.layers = 1;
+  c.head.mlp.width = 8;
+  c.time_features = true;
+  rig::RigSchema schema({{"j", {{"rotate", rig::AttributeKind::kRotation}}}});
+  auto model = models::build_model(c, schema);
+  CHECK(model->forward(batch).p_pred.sizes() == torch::IntArrayRef({1, 8, 6}));
+}
+
+TEST_CASE("the AIS interpolation prior starts at linear interpolation between the keyposes", "[recipe]") {
+  config::ModelConfig c;
+  c.encoder.bilstm.hidden = 8;
+  c.encoder.bilstm.layers = 1;
+  c.head.mlp.width = 8;
+  c.head.interpolation_prior = true;
+  rig::RigSchema schema({{"j", {{"rotate", rig::AttributeKind::kRotation}}},
+                         {"t", {{"translate", rig::AttributeKind::kTranslation}}}});
+  torch::manual_seed(0);
+  auto model = models::build_model(c, schema);
+  auto poses = torch::randn({2, 12, 9});
+  auto keymask = rig::keymask_from_indices({0, 5, 11}, 12).unsqueeze(0).repeat({2, 1});
+  auto batch = rig::make_masked_batch(poses, keymask, torch::tensor({12, 12}, torch::kLong));
+  torch::NoGradGuard no_grad;
+  const auto out = model->forward(batch);
+  const auto w = batch.w.unsqueeze(-1).expand_as(out.alpha);
+  const auto between = (~batch.keymask).unsqueeze(-1).expand_as(out.alpha);
+  CHECK(torch::allclose(out.alpha.masked_select(between), w.masked_select(between), 0, 1e-5));
+  CHECK(out.beta.max().item<double>() == Approx(1.0 / (1.0 + std::exp(4.0))).epsilon(1e-4));
+  CHECK(out.beta.min().item<double>() == Approx(1.0 / (1.0 + std::exp(4.0))).epsilon(1e-4));
+  // Without the prior, alpha is whatever the MLP starts at.
+  c.head.interpolation_prior = false;
+  auto plain = models::build_model(c, schema);
+  CHECK(!torch::allclose(plain->forward(batch).alpha.masked_select(between), w.masked_select(between), 0, 1e-2));
+}
