@@ -96,9 +96,18 @@ struct EvalMode {
   bool was_training = false;
 };
 
-py::dict scores_dict(const ev::EvalScores& s) {
+py::dict scores_dict(const ev::EvalScores& s, const rig::RigSchema& schema) {
   py::dict d;
   d["stl1"] = s.stl1;
+  py::list by_controller;
+  for (const auto& c : ev::stl1_by_controller(s, schema)) {
+    py::dict row;
+    row["controller"] = c.controller;
+    row["stl1"] = c.stl1;
+    row["share"] = c.share;
+    by_controller.append(row);
+  }
+  d["stl1_by_controller"] = by_controller;
   d["npss"] = s.npss;
   d["l1"] = s.l1;
   d["sequences"] = s.sequences;
@@ -339,13 +348,14 @@ void register_eval(py::module_& root) {
           py::gil_scoped_release release;
           r = ev::evaluate_sequences(sequences, p.subject.predictor, s, o);
         }
-        return scores_dict(r);
+        return scores_dict(r, s);
       },
       py::arg("sequences"), py::arg("predictor"), py::arg("schema") = py::none(),
       py::arg("batch_size") = 32, py::arg("num_threads") = 0,
       "STL1, NPSS and plain L1 of a predictor (Model, baseline name, checkpoint path, Predictor "
       "or callable) on every frame of every sequence, batched as ais eval does. Returns "
-      "{stl1, npss, l1, sequences, frames, keyposes}. schema defaults to the model's.");
+      "{stl1, stl1_by_controller (largest first: controller, stl1, share), npss, l1, sequences, "
+      "frames, keyposes}. schema defaults to the model's.");
 
   // --- LaFAN1 ---
   py::class_<ev::Lafan1Benchmark>(m, "Lafan1Benchmark", "The LaFAN1 protocol's data.")

@@ -184,7 +184,8 @@ std::string set_title(const std::string& set) {
 }
 
 void print_rig_table(const std::string& label, const std::vector<std::string>& sets,
-                     const std::map<std::string, eval::EvalScores>& scores) {
+                     const std::map<std::string, eval::EvalScores>& scores,
+                     const rig::RigSchema& schema) {
   std::string head1 = fmt::format("{:<28}", ""), head2 = fmt::format("{:<28}", "Model");
   for (const auto& s : sets) {
     head1 += fmt::format(" | {:^21}", set_title(s));
@@ -201,6 +202,12 @@ void print_rig_table(const std::string& label, const std::vector<std::string>& s
     const auto& r = scores.at(s);
     fmt::print("  {}: {} sequences, {} frames, {} keyposes; plain L1 {:.3f}\n", set_title(s),
                r.sequences, r.frames, r.keyposes, r.l1);
+    // One runaway controller would otherwise hide in the aggregate.
+    const auto parts = eval::stl1_by_controller(r, schema);
+    if (!parts.empty()) {
+      fmt::print("    largest part of STL1: {} {:.4f} ({:.1f} %)\n", parts[0].controller,
+                 parts[0].stl1, 100 * parts[0].share);
+    }
   }
 }
 
@@ -267,18 +274,20 @@ void run_eval(const EvalArgs& args) {
       aislib::core::log_info("eval: {} set ({}) built in {:.1f} s, scored in {:.1f} s", s, schedule,
                              t_set, seconds());
       const auto& r = scores[s];
-      report["sets"][s] = {{"stl1", r.stl1},
-                           {"npss", r.npss},
-                           {"l1", r.l1},
-                           {"sequences", r.sequences},
-                           {"frames", r.frames},
-                           {"keyposes", r.keyposes},
-                           {"held_out_clips", rd.held_out.size()},
+      nlohmann::json by_controller = nlohmann::json::array();
+      for (const auto& c : eval::stl1_by_controller(r, rd.schema)) {
+        by_controller.push_back(
+            {{"controller", c.controller}, {"stl1", c.stl1}, {"share", c.share}});
+      }
+      report["sets"][s] = {{"stl1", r.stl1},           {"stl1_by_controller", by_controller},
+                           {"npss", r.npss},           {"l1", r.l1},
+                           {"sequences", r.sequences}, {"frames", r.frames},
+                           {"keyposes", r.keyposes},   {"held_out_clips", rd.held_out.size()},
                            {"schedule", schedule}};
       csv.push_back(fmt::format("{},stl1,,{:.9g}", s, r.stl1));
       csv.push_back(fmt::format("{},npss,,{:.9g}", s, r.npss));
     }
-    print_rig_table(subject.label, rig_sets, scores);
+    print_rig_table(subject.label, rig_sets, scores, rd.schema);
     fmt::print("  {} held-out clips of {} (split seed {}), D = {}\n", rd.held_out.size(),
                rd.clips.size(), args.seed, rd.schema.pose_dim());
   }

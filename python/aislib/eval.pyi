@@ -116,7 +116,7 @@ def evaluate_lafan1(bench: aislib.eval.Lafan1Benchmark, predictor: object) -> li
 
 def evaluate_sequences(sequences: List[aislib.eval.EvalSequence], predictor: object, schema: Optional[aislib.rig.RigSchema] = ..., batch_size: int = ..., num_threads: int = ...) -> dict:
     """
-    STL1, NPSS and plain L1 of a predictor (Model, baseline name, checkpoint path, Predictor or callable) on every frame of every sequence, batched as ais eval does. Returns {stl1, npss, l1, sequences, frames, keyposes}. schema defaults to the model's.
+    STL1, NPSS and plain L1 of a predictor (Model, baseline name, checkpoint path, Predictor or callable) on every frame of every sequence, batched as ais eval does. Returns {stl1, stl1_by_controller (largest first: controller, stl1, share), npss, l1, sequences, frames, keyposes}. schema defaults to the model's.
     """
     ...
 

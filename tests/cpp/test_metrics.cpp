@@ -7,6 +7,7 @@
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <random>
 #include <string>
 #include <vector>
@@ -71,9 +72,10 @@ nlohmann::json run_reference(const std::string& mode, const fs::path& dir) {
   return nlohmann::json::parse(in);
 }
 
-/// STL1 of one sequence by the paper's formula, loop by loop.
-double naive_stl1(const torch::Tensor& pred, const torch::Tensor& gt, std::vector<int64_t> keys,
-                  int64_t n) {
+/// Each dimension's part of one sequence's STL1 by the paper's formula, loop by loop: the L1 of
+/// every subsequence at its first minimising shift.
+std::vector<double> naive_stl1_parts(const torch::Tensor& pred, const torch::Tensor& gt,
+                                     std::vector<int64_t> keys, int64_t n) {
   auto p = pred.to(torch::kDouble).contiguous();
   auto g = gt.to(torch::kDouble).contiguous();
   auto pa = p.accessor<double, 2>();
@@ -83,21 +85,52 @@ double naive_stl1(const torch::Tensor& pred, const torch::Tensor& gt, std::vecto
   keys.push_back(n - 1);
   std::sort(keys.begin(), keys.end());
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
-  double total = 0;
+  std::vector<double> parts(D, 0.0);
   for (size_t i = 0; i + 1 < keys.size(); ++i) {
     const int64_t k = keys[i], L = keys[i + 1] - keys[i];
     double best = std::numeric_limits<double>::infinity();
+    std::vector<double> best_parts(D, 0.0);
     for (int64_t d = -L; d <= L; ++d) {
       if (k + d < 0 || k + d + L - 1 > n - 1) continue;  // leaves the sequence
-      double s = 0;
+      std::vector<double> s(D, 0.0);
       for (int64_t j = 0; j < L; ++j) {
-        for (int64_t c = 0; c < D; ++c) s += std::abs(ga[k + j][c] - pa[k + d + j][c]);
+        for (int64_t c = 0; c < D; ++c) s[c] += std::abs(ga[k + j][c] - pa[k + d + j][c]);
       }
-      best = std::min(best, s);
+      const double total = std::accumulate(s.begin(), s.end(), 0.0);
+      if (total < best) {
+        best = total;
+        best_parts = s;
+      }
     }
-    total += best;
+    for (int64_t c = 0; c < D; ++c) parts[c] += best_parts[c] / static_cast<double>(n);
   }
-  return total / static_cast<double>(n);
+  return parts;
+}
+
+/// STL1 of one sequence by the paper's formula, loop by loop.
+double naive_stl1(const torch::Tensor& pred, const torch::Tensor& gt, std::vector<int64_t> keys,
+                  int64_t n) {
+  const auto parts = naive_stl1_parts(pred, gt, std::move(keys), n);
+  return std::accumulate(parts.begin(), parts.end(), 0.0);
+}
+
+/// Keyposes of padded sequences of lengths `len`: each inner frame with probability 1 / every.
+struct DrawnKeys {
+  std::vector<std::vector<int64_t>> keys;  ///< per sequence, sorted
+  torch::Tensor mask;                      ///< [B, N] bool
+};
+DrawnKeys draw_keys(const std::vector<int64_t>& len, int64_t N, unsigned every, std::mt19937& rng) {
+  const int64_t B = static_cast<int64_t>(len.size());
+  DrawnKeys out{std::vector<std::vector<int64_t>>(B), torch::zeros({B, N}, torch::kBool)};
+  for (int64_t b = 0; b < B; ++b) {
+    for (int64_t t = 1; t + 1 < len[b]; ++t) {
+      if (rng() % every == 0) {
+        out.keys[b].push_back(t);
+        out.mask[b][t] = true;
+      }
+    }
+  }
+  return out;
 }
 
 }  // namespace
@@ -184,16 +217,7 @@ TEST_CASE("vectorised stl1 equals the naive loop on random padded batches", "[me
   gt = gt.cumsum(1);
   pred = pred.cumsum(1);
   const std::vector<int64_t> len{37, 30, 11, 2};
-  std::vector<std::vector<int64_t>> keys(B);
-  auto mask = torch::zeros({B, N}, torch::kBool);
-  for (int64_t b = 0; b < B; ++b) {
-    for (int64_t t = 1; t + 1 < len[b]; ++t) {
-      if (rng() % 5 == 0) {
-        keys[b].push_back(t);
-        mask[b][t] = true;
-      }
-    }
-  }
+  const auto [keys, mask] = draw_keys(len, N, 5, rng);
   auto lengths = torch::tensor(len);
   auto fast = eval::stl1(pred, gt, mask, lengths);
   // Forces one shift per chunk: the chunked path must agree.
@@ -206,6 +230,42 @@ TEST_CASE("vectorised stl1 equals the naive loop on random padded batches", "[me
     CHECK(chunked[b].item<double>() == Approx(slow).epsilon(1e-12));
     CHECK(fast[b].item<double>() <= eval::l1(pred, gt, lengths)[b].item<double>() + 1e-12);
   }
+}
+
+TEST_CASE("stl1_parts: each dimension's part at STL1's shifts, adding up to STL1", "[metrics]") {
+  torch::manual_seed(17);
+  std::mt19937 rng(5);
+  const int64_t B = 3, N = 29, D = 4;
+  auto gt = torch::randn({B, N, D}, torch::kDouble).cumsum(1);
+  auto pred = (gt + 0.8 * torch::randn({B, N, D}, torch::kDouble)).cumsum(1) / 2;
+  const std::vector<int64_t> len{29, 20, 7};
+  const auto [keys, mask] = draw_keys(len, N, 4, rng);
+  auto lengths = torch::tensor(len);
+  const auto parts = eval::stl1_parts(pred, gt, mask, lengths);
+  CHECK(torch::equal(parts.stl1, eval::stl1(pred, gt, mask, lengths)));
+  REQUIRE(parts.by_dimension.sizes() == torch::IntArrayRef({B, D}));
+  for (int64_t b = 0; b < B; ++b) {
+    INFO("sequence " << b);
+    const auto slow =
+        naive_stl1_parts(pred[b].narrow(0, 0, len[b]), gt[b].narrow(0, 0, len[b]), keys[b], len[b]);
+    for (int64_t d = 0; d < D; ++d) {
+      CHECK(parts.by_dimension[b][d].item<double>() == Approx(slow[d]).epsilon(1e-12));
+    }
+    CHECK(parts.by_dimension[b].sum().item<double>() ==
+          Approx(parts.stl1[b].item<double>()).epsilon(1e-12));
+  }
+  // By hand: only dimension 1 is wrong, by 2 on every frame between the keyposes 0, 4 and 8,
+  // which no shift can help: 2 subsequences x 3 frames x 2 over N = 9 frames.
+  auto zeros = torch::zeros({1, 9, 3});
+  auto off = zeros.clone();
+  for (int64_t t : {1, 2, 3, 5, 6, 7}) off[0][t][1] = 2.0f;
+  const auto hand =
+      eval::stl1_parts(off, zeros, rig::keymask_from_indices({0, 4, 8}, 9).unsqueeze(0));
+  CHECK(hand.by_dimension.scalar_type() == torch::kFloat);
+  CHECK(hand.by_dimension[0][0].item<float>() == 0.0f);
+  CHECK(hand.by_dimension[0][1].item<float>() == Approx(12.0 / 9.0));
+  CHECK(hand.by_dimension[0][2].item<float>() == 0.0f);
+  CHECK(hand.stl1[0].item<float>() == Approx(12.0 / 9.0));
 }
 
 TEST_CASE("stl1 rejects inconsistent shapes", "[metrics]") {
@@ -486,6 +546,38 @@ TEST_CASE("evaluate_sequences averages per-sequence STL1 and pools NPSS, whateve
   seqs[1].pose = torch::zeros({9, 5});
   CHECK_THROWS_WITH(eval::evaluate_sequences(seqs, predictor, schema),
                     "evaluation sequence 'seq1' must be [N, 4] (the rig's D)");
+}
+
+TEST_CASE("stl1_by_controller: the controllers' parts of STL1, a runaway one first", "[metrics]") {
+  torch::manual_seed(31);
+  rig::RigSchema schema(
+      {{"body", {{"t", rig::AttributeKind::kTranslation}, {"u", rig::AttributeKind::kScalar}}},
+       {"prop", {{"s", rig::AttributeKind::kScalar}}}});
+  std::vector<eval::EvalSequence> seqs;
+  for (int64_t n : {23, 31}) {
+    auto pose = torch::randn({n, 5}).cumsum(0) * 0.1;
+    // The prop swings far between the keyposes: it dominates every interpolation's error.
+    pose.select(1, 4).copy_(1000 * torch::sin(torch::arange(n, torch::kFloat) / 2));
+    seqs.push_back({"s" + std::to_string(n), pose, {n / 3, 2 * n / 3}});
+  }
+  const auto scores = eval::evaluate_sequences(seqs, eval::make_baseline("linear"), schema);
+  REQUIRE(scores.stl1_by_dimension.size() == 5);
+  double sum = 0;
+  for (double v : scores.stl1_by_dimension) sum += v;
+  CHECK(sum == Approx(scores.stl1).epsilon(1e-12));
+  const auto parts = eval::stl1_by_controller(scores, schema);
+  REQUIRE(parts.size() == 2);
+  CHECK(parts[0].controller == "prop");
+  CHECK(parts[0].stl1 == Approx(scores.stl1_by_dimension[4]));
+  CHECK(parts[1].controller == "body");
+  CHECK(parts[1].stl1 == Approx(scores.stl1_by_dimension[0] + scores.stl1_by_dimension[1] +
+                                scores.stl1_by_dimension[2] + scores.stl1_by_dimension[3]));
+  CHECK(parts[0].share > 0.99);
+  CHECK(parts[0].share + parts[1].share == Approx(1.0));
+  CHECK(parts[0].share == Approx(parts[0].stl1 / scores.stl1).epsilon(1e-9));
+  rig::RigSchema other({{"a", {{"s", rig::AttributeKind::kScalar}}}});
+  CHECK_THROWS_WITH(eval::stl1_by_controller(scores, other),
+                    Catch::Contains("the scores have 5 dimensions but the rig has D = 1"));
 }
 
 TEST_CASE("a checkpoint is evaluated like a baseline, in its own rig", "[metrics]") {

@@ -79,8 +79,8 @@ def test_python_checkpoint_scores_the_same_in_ais_eval(tmp_path):
     aislib.save_checkpoint(str(ckpt), model, normalizer, metadata={"from": "python"})
 
     out = tmp_path / "eval.json"
-    run_ais("eval", "--model", ckpt, "--set", "algo,rand,prod", "--data", folder,
-            "--test-fraction", "0.4", "--seed", "0", "--json", out)
+    printed = run_ais("eval", "--model", ckpt, "--set", "algo,rand,prod", "--data", folder,
+                      "--test-fraction", "0.4", "--seed", "0", "--json", out).stdout
     cli = read_json(out)["sets"]
 
     loaded = aislib.load_checkpoint(str(ckpt))
@@ -108,6 +108,17 @@ def test_python_checkpoint_scores_the_same_in_ais_eval(tmp_path):
         for metric in ("stl1", "npss", "l1"):
             assert scores[metric] == pytest.approx(cli[kind][metric], rel=1e-6, abs=1e-9)
         assert scores["frames"] == cli[kind]["frames"]
+        # The controllers' parts of STL1, largest first, add up to it; ais eval prints the first.
+        parts = cli[kind]["stl1_by_controller"]
+        mine = scores["stl1_by_controller"]
+        assert sorted(p["controller"] for p in parts) == sorted(p["controller"] for p in mine)
+        assert parts[0]["stl1"] == pytest.approx(mine[0]["stl1"], rel=1e-6, abs=1e-9)
+        assert sum(p["stl1"] for p in parts) == pytest.approx(cli[kind]["stl1"], rel=1e-9)
+        assert all(a["stl1"] >= b["stl1"] for a, b in zip(parts, parts[1:]))
+        assert sum(p["share"] for p in parts) == pytest.approx(1.0)
+        top = parts[0]
+        assert f"largest part of STL1: {top['controller']} {top['stl1']:.4f} " \
+               f"({100 * top['share']:.1f} %)" in printed
 
 
 TRAIN_YAML = """

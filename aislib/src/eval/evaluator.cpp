@@ -56,6 +56,7 @@ EvalScores evaluate_sequences(const std::vector<EvalSequence>& sequences,
   EvalScores scores;
   NpssAccumulator npss_sum;
   double stl1_sum = 0, l1_sum = 0;
+  auto by_dimension = torch::zeros({D}, torch::kDouble);
   const size_t batch = static_cast<size_t>(std::max<int64_t>(1, options.batch_size));
   for (size_t first = 0; first < order.size(); first += batch) {
     const size_t count = std::min(batch, order.size() - first);
@@ -87,7 +88,9 @@ EvalScores evaluate_sequences(const std::vector<EvalSequence>& sequences,
     // Metrics in float64 whatever the predictor's precision.
     pred = pred.to(torch::kDouble);
     auto gt = poses.to(torch::kDouble);
-    stl1_sum += stl1(pred, gt, masked.keymask, lengths).sum().item<double>();
+    const auto parts = stl1_parts(pred, gt, masked.keymask, lengths);
+    stl1_sum += parts.stl1.sum().item<double>();
+    by_dimension += parts.by_dimension.sum(0);
     l1_sum += l1(pred, gt, lengths).sum().item<double>();
     npss_sum.add(npss_parts(pred, gt, lengths));
     scores.frames += lengths.sum().item<int64_t>();
@@ -98,8 +101,38 @@ EvalScores evaluate_sequences(const std::vector<EvalSequence>& sequences,
     scores.stl1 = stl1_sum / static_cast<double>(scores.sequences);
     scores.l1 = l1_sum / static_cast<double>(scores.sequences);
     scores.npss = npss_sum.value();
+    by_dimension /= static_cast<double>(scores.sequences);
   }
+  scores.stl1_by_dimension.assign(by_dimension.data_ptr<double>(),
+                                  by_dimension.data_ptr<double>() + D);
   return scores;
+}
+
+std::vector<ControllerStl1> stl1_by_controller(const EvalScores& scores,
+                                               const rig::RigSchema& schema) {
+  if (static_cast<int64_t>(scores.stl1_by_dimension.size()) != schema.pose_dim()) {
+    throw std::invalid_argument(
+        "stl1_by_controller: the scores have " + std::to_string(scores.stl1_by_dimension.size()) +
+        " dimensions but the rig has D = " + std::to_string(schema.pose_dim()));
+  }
+  std::vector<ControllerStl1> out;
+  std::vector<int> row(schema.controllers().size(), -1);
+  for (const auto& s : schema.slices()) {
+    if (row[s.controller] < 0) {
+      row[s.controller] = static_cast<int>(out.size());
+      out.push_back({schema.controllers()[s.controller].name});
+    }
+    for (int d = s.offset; d < s.offset + s.width; ++d) {
+      out[row[s.controller]].stl1 += scores.stl1_by_dimension[d];
+    }
+  }
+  double total = 0;
+  for (const auto& c : out) total += c.stl1;
+  for (auto& c : out) c.share = total > 0 ? c.stl1 / total : 0;
+  std::stable_sort(out.begin(), out.end(), [](const ControllerStl1& a, const ControllerStl1& b) {
+    return a.stl1 > b.stl1;
+  });
+  return out;
 }
 
 EvalSubject make_subject(const std::string& spec) {

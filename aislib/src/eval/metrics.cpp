@@ -49,9 +49,11 @@ torch::Tensor resolve_lengths(const torch::Tensor& lengths, int64_t B, int64_t N
 // STL1 on CPU by direct loops: subsequence i is compared at its own shifts |δ| <= L_i only, so
 // the work is Σ_i (2 L_i + 1) L_i D instead of (2 max_i L_i + 1) N D for the vectorised form (one
 // long hold made every frame pay for the longest shift range). Subsequences run in parallel.
+// With by_dimension ([B, D], zeros), also each dimension's part at the chosen shifts.
 template <typename T>
 torch::Tensor stl1_cpu(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
-                       const torch::Tensor& key, const torch::Tensor& len) {
+                       const torch::Tensor& key, const torch::Tensor& len,
+                       torch::Tensor* by_dimension = nullptr) {
   const int64_t B = pred_in.size(0), N = pred_in.size(1), D = pred_in.size(2);
   auto pred = pred_in.contiguous();
   auto gt = gt_in.contiguous();
@@ -71,6 +73,7 @@ torch::Tensor stl1_cpu(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
     const int64_t segments = static_cast<int64_t>(keys.size()) - 1;
     if (segments < 1) continue;
     std::vector<T> best(segments);
+    std::vector<int64_t> best_delta(segments, 0);
     const T* pb = p + b * N * D;
     const T* gb = g + b * N * D;
     at::parallel_for(0, segments, 1, [&](int64_t first, int64_t end) {
@@ -86,6 +89,7 @@ torch::Tensor stl1_cpu(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
             for (int64_t d = 0; d < D; ++d) row += std::abs(gr[d] - pr[d]);
             cost += row;
           }
+          if (cost < lowest) best_delta[i] = delta;
           lowest = std::min(lowest, cost);
         }
         best[i] = lowest;
@@ -94,8 +98,36 @@ torch::Tensor stl1_cpu(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
     T total = 0;
     for (T v : best) total += v;
     o[b] = total / static_cast<T>(n);
+    if (by_dimension == nullptr) continue;
+    // Each dimension's L1 at the shift chosen above, subsequence by subsequence in order.
+    T* bd = by_dimension->data_ptr<T>() + b * D;
+    for (int64_t i = 0; i < segments; ++i) {
+      const int64_t s = keys[i], L = keys[i + 1] - s;
+      for (int64_t j = 0; j < L; ++j) {
+        const T* gr = gb + (s + j) * D;
+        const T* pr = pb + (s + j + best_delta[i]) * D;
+        for (int64_t d = 0; d < D; ++d) bd[d] += std::abs(gr[d] - pr[d]);
+      }
+    }
+    for (int64_t d = 0; d < D; ++d) bd[d] /= static_cast<T>(n);
   }
   return out;
+}
+
+/// The keyposes STL1 uses: keymask, frames 0 and lengths[b]-1, on real frames only. [B, N].
+torch::Tensor stl1_keys(const torch::Tensor& keymask, const torch::Tensor& len, int64_t B,
+                        int64_t N) {
+  auto lopts = torch::dtype(torch::kLong).device(len.device());
+  auto t = torch::arange(N, lopts).unsqueeze(0).expand({B, N});
+  auto last = (len - 1).unsqueeze(1);
+  return (keymask.to(len.device(), torch::kBool) | (t == 0) | (t == last)) & (t < len.unsqueeze(1));
+}
+
+void check_keymask(const torch::Tensor& keymask, int64_t B, int64_t N) {
+  if (keymask.dim() != 2 || keymask.size(0) != B || keymask.size(1) != N) {
+    throw std::invalid_argument("stl1: keymask must be [B, N] = [" + std::to_string(B) + ", " +
+                                std::to_string(N) + "], got " + shape_of(keymask));
+  }
 }
 
 }  // namespace
@@ -105,10 +137,7 @@ torch::Tensor stl1(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
                    int64_t max_elements) {
   check_pair(pred_in, gt_in, "stl1");
   const int64_t B = pred_in.size(0), N = pred_in.size(1), D = pred_in.size(2);
-  if (keymask.dim() != 2 || keymask.size(0) != B || keymask.size(1) != N) {
-    throw std::invalid_argument("stl1: keymask must be [B, N] = [" + std::to_string(B) + ", " +
-                                std::to_string(N) + "], got " + shape_of(keymask));
-  }
+  check_keymask(keymask, B, N);
   const auto dtype = float_type(pred_in, gt_in);
   auto pred = pred_in.to(dtype);
   auto gt = gt_in.to(dtype);
@@ -120,7 +149,7 @@ torch::Tensor stl1(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
   auto t = torch::arange(N, lopts).unsqueeze(0).expand({B, N});
   auto last = (len - 1).unsqueeze(1);
   auto valid = t < len.unsqueeze(1);
-  auto key = (keymask.to(dev, torch::kBool) | (t == 0) | (t == last)) & valid;
+  auto key = stl1_keys(keymask, len, B, N);
   if (dev.is_cpu() && (dtype == torch::kFloat || dtype == torch::kDouble)) {
     return dtype == torch::kFloat ? stl1_cpu<float>(pred, gt, key, len) : stl1_cpu<double>(pred, gt, key, len);
   }
@@ -165,6 +194,29 @@ torch::Tensor stl1(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
   }
   auto total = torch::where(starts, best, torch::zeros_like(best)).sum(1);
   return total / len.to(dtype);
+}
+
+Stl1Parts stl1_parts(const torch::Tensor& pred_in, const torch::Tensor& gt_in,
+                     const torch::Tensor& keymask, const torch::Tensor& lengths) {
+  check_pair(pred_in, gt_in, "stl1");
+  const int64_t B = pred_in.size(0), N = pred_in.size(1), D = pred_in.size(2);
+  check_keymask(keymask, B, N);
+  // On CPU in float64 unless both are float32, as stl1 computes on CPU.
+  auto dtype = float_type(pred_in, gt_in);
+  if (dtype != torch::kFloat) dtype = torch::kDouble;
+  auto pred = pred_in.to(torch::kCPU, dtype);
+  auto gt = gt_in.to(torch::kCPU, dtype);
+  auto len = resolve_lengths(lengths, B, N, torch::kCPU, "stl1");
+  Stl1Parts parts;
+  parts.by_dimension = torch::zeros({B, D}, pred.options());
+  if (B == 0 || N == 0) {
+    parts.stl1 = torch::zeros({B}, pred.options());
+    return parts;
+  }
+  const auto key = stl1_keys(keymask, len, B, N);
+  parts.stl1 = dtype == torch::kFloat ? stl1_cpu<float>(pred, gt, key, len, &parts.by_dimension)
+                                      : stl1_cpu<double>(pred, gt, key, len, &parts.by_dimension);
+  return parts;
 }
 
 torch::Tensor stl1(const torch::Tensor& pred, const torch::Tensor& gt,

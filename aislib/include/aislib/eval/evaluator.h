@@ -34,10 +34,25 @@ struct EvalScores {
   double stl1 = 0;  ///< mean over sequences of the per-sequence STL1
   double npss = 0;  ///< over all (sequence, dimension), weighted by the ground truth's power
   double l1 = 0;    ///< mean over sequences of the per-frame L1 (for reference)
+  /// [D]: each pose slot's part of stl1 (eval::Stl1Parts, mean over sequences); sums to stl1.
+  std::vector<double> stl1_by_dimension;
   int64_t sequences = 0;
   int64_t frames = 0;
   int64_t keyposes = 0;
 };
+
+/// One controller's part of an STL1.
+struct ControllerStl1 {
+  std::string controller;
+  double stl1 = 0;   ///< the sum of its slots' parts
+  double share = 0;  ///< stl1 / the sum over controllers (STL1 up to rounding); 0 when that is 0
+};
+
+/// Every controller with continuous slots, the largest part first (ties in schema order), so that
+/// one runaway controller is visible beside the aggregate. Throws std::invalid_argument when
+/// scores.stl1_by_dimension does not have the schema's D values.
+std::vector<ControllerStl1> stl1_by_controller(const EvalScores& scores,
+                                               const rig::RigSchema& schema);
 
 /// Runs the predictor batch by batch under torch::NoGradGuard and scores its output on every
 /// frame of every sequence. Throws DataError on sequences whose D differs from the schema's or

@@ -25,6 +25,19 @@ namespace aislib::eval {
 torch::Tensor stl1(const torch::Tensor& pred, const torch::Tensor& gt, const torch::Tensor& keymask,
                    const torch::Tensor& lengths = {}, int64_t max_elements = int64_t{1} << 23);
 
+/// STL1 and each pose dimension's part of it, to see which dimensions an STL1 comes from.
+struct Stl1Parts {
+  torch::Tensor stl1;  ///< [B], as stl1() gives it on CPU
+  /// [B, D]: 1/N Σ_i Σ_j |gt[k_i+j] - pred[k_i+δ_i+j]|_d at the shift δ_i that STL1 chose for
+  /// subsequence i (the first minimising one), so Σ_d by_dimension[b, d] = stl1[b] up to rounding.
+  torch::Tensor by_dimension;
+};
+
+/// STL1 with its split over the dimensions; arguments as stl1(). Computed on CPU, in float32 when
+/// both inputs are float32, else float64.
+Stl1Parts stl1_parts(const torch::Tensor& pred, const torch::Tensor& gt,
+                     const torch::Tensor& keymask, const torch::Tensor& lengths = {});
+
 /// STL1 with the keyposes of every sequence given as sorted index lists (keys[b] ⊂ [0, N_b-1]).
 torch::Tensor stl1(const torch::Tensor& pred, const torch::Tensor& gt,
                    const std::vector<std::vector<int64_t>>& keys,
