@@ -42,4 +42,32 @@ int run_ais(const std::vector<std::string>& args, pid_t* pid) {
   ::waitpid(child, &status, 0);
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
+
+StderrCapture::StderrCapture() : file_(std::tmpfile()), saved_(dup(2)) {
+  std::fflush(stderr);
+  dup2(fileno(file_), 2);
+}
+
+StderrCapture::~StderrCapture() {
+  restore();
+  std::fclose(file_);
+}
+
+std::string StderrCapture::text() {
+  restore();
+  std::rewind(file_);
+  std::string out;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof(buf), file_)) > 0) out.append(buf, n);
+  return out;
+}
+
+void StderrCapture::restore() {
+  if (saved_ < 0) return;
+  std::fflush(stderr);
+  dup2(saved_, 2);
+  close(saved_);
+  saved_ = -1;
+}
 }  // namespace aislib::testing

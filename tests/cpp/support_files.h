@@ -3,8 +3,11 @@
 // (support.h includes this).
 #include <sys/types.h>
 
+#include <cstdio>
 #include <string>
 #include <vector>
+
+#include "aislib/core/logging.h"
 
 namespace aislib::testing {
 /// The shared data folder; fails the test (never skips) when it is missing.
@@ -17,4 +20,31 @@ std::string temp_dir(const std::string& prefix, const std::string& name);
 /// (128 + the signal when one killed it); with `pid`, returns 0 at once and stores the child's
 /// pid there for the caller to wait on.
 int run_ais(const std::vector<std::string>& args, pid_t* pid = nullptr);
+
+/// Redirects stderr (where the log sink writes) into a temporary file while alive.
+class StderrCapture {
+ public:
+  StderrCapture();
+  ~StderrCapture();
+  StderrCapture(const StderrCapture&) = delete;
+  StderrCapture& operator=(const StderrCapture&) = delete;
+  /// Everything written so far; stderr is restored from then on.
+  std::string text();
+
+ private:
+  void restore();
+  FILE* file_;
+  int saved_;
+};
+
+/// Sets the log level for a scope and puts the previous one back.
+struct ScopedLogLevel {
+  explicit ScopedLogLevel(core::LogLevel level) : previous(core::log_level()) {
+    core::set_log_level(level);
+  }
+  ~ScopedLogLevel() { core::set_log_level(previous); }
+  ScopedLogLevel(const ScopedLogLevel&) = delete;
+  ScopedLogLevel& operator=(const ScopedLogLevel&) = delete;
+  core::LogLevel previous;
+};
 }  // namespace aislib::testing

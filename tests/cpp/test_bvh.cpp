@@ -18,6 +18,8 @@
 
 using namespace aislib;
 using aislib::testing::data_dir;
+using aislib::testing::ScopedLogLevel;
+using aislib::testing::StderrCapture;
 using io::BvhChannel;
 using io::BvhClip;
 using io::FrameCountPolicy;
@@ -83,48 +85,6 @@ std::vector<std::string> all_bvh_files() {
   std::sort(files.begin(), files.end());
   return files;
 }
-
-/// Redirects stderr (where the log sink writes) into a temporary file while alive.
-class StderrCapture {
- public:
-  StderrCapture() : file_(std::tmpfile()), saved_(dup(2)) {
-    std::fflush(stderr);
-    dup2(fileno(file_), 2);
-  }
-  ~StderrCapture() {
-    restore();
-    std::fclose(file_);
-  }
-  std::string text() {
-    restore();
-    std::rewind(file_);
-    std::string out;
-    char buf[4096];
-    size_t n;
-    while ((n = std::fread(buf, 1, sizeof(buf), file_)) > 0) out.append(buf, n);
-    return out;
-  }
-
- private:
-  void restore() {
-    if (saved_ < 0) return;
-    std::fflush(stderr);
-    dup2(saved_, 2);
-    close(saved_);
-    saved_ = -1;
-  }
-  FILE* file_;
-  int saved_;
-};
-
-/// Sets the log level for a scope and puts the previous one back.
-struct ScopedLogLevel {
-  explicit ScopedLogLevel(core::LogLevel level) : previous(core::log_level()) {
-    core::set_log_level(level);
-  }
-  ~ScopedLogLevel() { core::set_log_level(previous); }
-  core::LogLevel previous;
-};
 
 /// Independent reference for the MOTION values: every number after the "Frame Time" line,
 /// read with iostreams (slow, simple, shares no code with the reader).
