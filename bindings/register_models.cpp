@@ -224,6 +224,13 @@ void register_models(py::module_& root) {
           [](PyModel& self, std::optional<rig::Normalizer> n) { self.normalizer = std::move(n); },
           "The normalisation statistics saved with the model (None if none).")
       .def_property(
+          "interpolated", [](const PyModel& self) { return self.model->options.interpolated(); },
+          [](PyModel& self, const std::vector<int64_t>& slots) {
+            self.model->options.interpolated(slots);
+          },
+          "Slots predicted by interpolation alone, saved in checkpoints (ais train sets them to "
+          "the normaliser's constant_slots).")
+      .def_property(
           "metadata", [](const PyModel& self) { return to_python(self.metadata); },
           [](PyModel& self, const py::object& j) { self.metadata = from_python(j); })
       .def_property_readonly("encoder_name",

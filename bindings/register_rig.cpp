@@ -143,12 +143,23 @@ void register_rig(py::module_& root) {
       py::arg("pose"), py::arg("schema"), py::arg("root_controller"),
       "pose [N, D] or [B, N, D] with the root controller's translation relative to frame 0.");
 
+  py::class_<rig::StdFloors>(m, "StdFloors",
+                             "The std floor of every attribute kind (docs/data.md): a slot whose "
+                             "training std is below it is constant.")
+      .def(py::init<>())
+      .def_readwrite("translation", &rig::StdFloors::translation,
+                     "fraction of the rig's translation scale (largest translation std)")
+      .def_readwrite("rotation", &rig::StdFloors::rotation, "6D units; not normalised")
+      .def_readwrite("scale", &rig::StdFloors::scale, "dimensionless")
+      .def_readwrite("scalar", &rig::StdFloors::scalar, "the property's units; not normalised");
+
   py::class_<rig::Normalizer>(m, "Normalizer",
                               "p' = (p - mean) / (3 std) on translation and scale slots.")
       .def(py::init<>())
       .def_static(
           "fit",
-          [](const std::vector<at::Tensor>& poses, const rig::RigSchema& schema, double min_std) {
+          [](const std::vector<at::Tensor>& poses, const rig::RigSchema& schema,
+             const rig::StdFloors& floors) {
             ShapeCheck check;
             check.bind("D", schema.pose_dim(), "D of the schema");
             for (size_t i = 0; i < poses.size(); ++i) {
@@ -156,9 +167,9 @@ void register_rig(py::module_& root) {
                     DtypeKind::kFloat);
             }
             py::gil_scoped_release release;
-            return rig::Normalizer::fit(poses, schema, min_std);
+            return rig::Normalizer::fit(poses, schema, floors);
           },
-          py::arg("training_poses"), py::arg("schema"), py::arg("min_std") = 1e-4)
+          py::arg("training_poses"), py::arg("schema"), py::arg("floors") = rig::StdFloors())
       .def(
           "normalise",
           [](const rig::Normalizer& n, const at::Tensor& pose) {
@@ -185,6 +196,9 @@ void register_rig(py::module_& root) {
           py::arg("pose"))
       .def_property_readonly("mean", &rig::Normalizer::mean, "[D] float32, 0 on rotations")
       .def_property_readonly("scale", &rig::Normalizer::scale, "[D] float32 = 3 std")
+      .def_property_readonly("constant_slots", &rig::Normalizer::constant_slots,
+                             "Slots constant in the training data, increasing (predicted by "
+                             "interpolation alone)")
       .def("defined", &rig::Normalizer::defined)
       .def("to_json", [](const rig::Normalizer& n) { return to_python(n.to_json()); })
       .def_static(

@@ -50,6 +50,14 @@ class Model:
     @property
     def head_name(self) -> str:
         ...
+    @property
+    def interpolated(self) -> List[int]:
+        """
+        Slots predicted by interpolation alone, saved in checkpoints (ais train sets them to the normaliser's constant_slots).
+        """
+        ...
+    @interpolated.setter
+    def interpolated(self, value: List[int]) -> None: ...
     def load_weights(self, path: str) -> None:
         """
         Loads a checkpoint's weights into this model; aislib.CheckpointError naming the first parameter that is missing or has another shape.

@@ -235,12 +235,18 @@ class Normalizer:
     """
     def __init__(self) -> None:
         ...
+    @property
+    def constant_slots(self) -> List[int]:
+        """
+        Slots constant in the training data, increasing (predicted by interpolation alone)
+        """
+        ...
     def defined(self) -> bool:
         ...
     def denormalise(self, pose: torch.Tensor) -> torch.Tensor:
         ...
     @staticmethod
-    def fit(training_poses: List[torch.Tensor], schema: aislib.rig.RigSchema, min_std: float = ...) -> aislib.rig.Normalizer:
+    def fit(training_poses: List[torch.Tensor], schema: aislib.rig.RigSchema, floors: aislib.rig.StdFloors = ...) -> aislib.rig.Normalizer:
         ...
     @staticmethod
     def from_json(json: object) -> aislib.rig.Normalizer:
@@ -382,6 +388,45 @@ class Skeleton:
     @property
     def root_joint(self) -> int:
         ...
+
+class StdFloors:
+    """
+    The std floor of every attribute kind (docs/data.md): a slot whose training std is below it is constant.
+    """
+    def __init__(self) -> None:
+        ...
+    @property
+    def rotation(self) -> float:
+        """
+        6D units; not normalised
+        """
+        ...
+    @rotation.setter
+    def rotation(self, value: float) -> None: ...
+    @property
+    def scalar(self) -> float:
+        """
+        the property's units; not normalised
+        """
+        ...
+    @scalar.setter
+    def scalar(self, value: float) -> None: ...
+    @property
+    def scale(self) -> float:
+        """
+        dimensionless
+        """
+        ...
+    @scale.setter
+    def scale(self, value: float) -> None: ...
+    @property
+    def translation(self) -> float:
+        """
+        fraction of the rig's translation scale (largest translation std)
+        """
+        ...
+    @translation.setter
+    def translation(self, value: float) -> None: ...
 
 def attribute_width(kind: aislib.rig.AttributeKind) -> int:
     """

@@ -1,5 +1,6 @@
 // Rig representation of real clips, normalisation and the dataset loader.
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "aislib/data/dataset.h"
 #include "aislib/geometry/rotations.h"
@@ -81,6 +82,106 @@ TEST_CASE("normalisation: 3 sigma on translations and scales only, saved and rel
   CHECK(torch::isfinite(rig::Normalizer::fit({constant}, schema).normalise(constant))
             .all()
             .item<bool>());
+}
+
+TEST_CASE("normalisation floors: per kind, translations relative to the rig's, constant slots",
+          "[data]") {
+  // root.translate moves; prop.translate is constant; arm.scale barely moves on x, moves on y and
+  // is constant on z; face.smile (scalar) and bone.rotate are constant; twist.rotate turns about z
+  // only, so two of its 6D slots are constant but the block is not.
+  rig::RigSchema schema({{"arm", {{"scale", rig::AttributeKind::kScale}}},
+                         {"bone", {{"rotate", rig::AttributeKind::kRotation}}},
+                         {"face", {{"smile", rig::AttributeKind::kScalar}}},
+                         {"prop", {{"translate", rig::AttributeKind::kTranslation}}},
+                         {"root", {{"translate", rig::AttributeKind::kTranslation}}},
+                         {"twist", {{"rotate", rig::AttributeKind::kRotation}}}});
+  REQUIRE(schema.pose_dim() ==
+          22);  // arm 0-2, bone 3-8, face 9, prop 10-12, root 13-15, twist 16-21
+  const int64_t M = 200;
+  auto t = torch::arange(M, torch::kDouble);
+  auto p = torch::zeros({M, 22}, torch::kDouble);
+  p.select(1, 0).copy_(1 + 1e-3 * torch::sin(t));  // std about 7e-4 < 1e-2
+  p.select(1, 1).copy_(1 + 0.1 * torch::sin(t / 3));
+  p.select(1, 2).fill_(1);
+  p.narrow(1, 3, 6).copy_(
+      geometry::quat_to_sixd(torch::tensor({0.8, 0.6, 0.0, 0.0}, torch::kDouble)).expand({M, 6}));
+  p.select(1, 9).fill_(0.25);
+  p.select(1, 10).fill_(0.3);
+  p.select(1, 11).fill_(-2);
+  p.select(1, 12).fill_(7);
+  p.select(1, 13).copy_(10 * torch::sin(t / 7));
+  p.select(1, 14).copy_(3 * torch::cos(t / 5));
+  p.select(1, 15).copy_(0.05 * t);
+  auto half = t / 20;
+  auto q = torch::stack(
+      {torch::cos(half), torch::zeros_like(t), torch::zeros_like(t), torch::sin(half)}, 1);
+  p.narrow(1, 16, 6).copy_(geometry::quat_to_sixd(q));
+  auto poses = p.to(torch::kFloat);
+  const auto norm = rig::Normalizer::fit({poses}, schema);
+
+  const auto std = poses.to(torch::kDouble).std(0, /*unbiased=*/false);
+  const double S = std.narrow(0, 13, 3).max().item<double>();  // the root's x moves most
+  CHECK(S == Approx(std[13].item<double>()));
+  CHECK(norm.constant_slots() == std::vector<int64_t>{0, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12});
+  CHECK(schema.attribute_names(norm.constant_slots()) ==
+        std::vector<std::string>{"arm.scale[0,2]", "bone.rotate", "face.smile", "prop.translate"});
+  auto scale = norm.scale().to(torch::kDouble);
+  auto mean = norm.mean().to(torch::kDouble);
+  // Floored slots: 3 x floor; moving ones: 3 std; rotations and scalars: 1, mean 0.
+  for (int64_t d : {10, 11, 12}) CHECK(scale[d].item<double>() == Approx(3 * 1e-2 * S));
+  for (int64_t d : {0, 2}) CHECK(scale[d].item<double>() == Approx(3 * 1e-2));
+  for (int64_t d : {1, 13, 14, 15})
+    CHECK(scale[d].item<double>() == Approx(3 * std[d].item<double>()));
+  for (int64_t d : {3, 9, 16, 21}) {
+    CHECK(scale[d].item<double>() == 1.0);
+    CHECK(mean[d].item<double>() == 0.0);
+  }
+  CHECK(mean[11].item<double>() == Approx(-2));
+  // The prop moving by 0.5 at test time is 0.5 / (3 * 0.01 * S) away, not 0.5 / 3e-4.
+  auto moved = poses.narrow(0, 0, 1).clone();
+  moved[0][10] += 0.5;
+  CHECK(norm.normalise(moved)[0][10].item<double>() == Approx(0.5 / (3 * 1e-2 * S)).epsilon(1e-5));
+
+  // Statistics keep their constant slots through JSON; older ones (no key) have none.
+  auto j = norm.to_json();
+  CHECK(rig::Normalizer::from_json(j).constant_slots() == norm.constant_slots());
+  j.erase("constant");
+  CHECK(rig::Normalizer::from_json(j).constant_slots().empty());
+  j["constant"] = {5, 3};
+  CHECK_THROWS_WITH(rig::Normalizer::from_json(j), Catch::Contains("increasing slots of [0, 22)"));
+  j["constant"] = {22};
+  CHECK_THROWS_WITH(rig::Normalizer::from_json(j), Catch::Contains("increasing slots of [0, 22)"));
+  // Floors are options: a lower scale floor lets arm.scale[0] count as moving.
+  rig::StdFloors floors;
+  floors.scale = 1e-4;
+  const auto fine = rig::Normalizer::fit({poses}, schema, floors);
+  CHECK(fine.constant_slots().front() == 2);
+  CHECK(fine.scale()[0].item<double>() == Approx(3 * std[0].item<double>()).epsilon(1e-5));
+}
+
+TEST_CASE("normalisation floors: a rig whose translations do not move falls back on its size",
+          "[data]") {
+  rig::RigSchema schema({{"a", {{"translate", rig::AttributeKind::kTranslation}}},
+                         {"b", {{"translate", rig::AttributeKind::kTranslation}}}});
+  auto offsets = torch::tensor({0.0f, 0.0f, 0.0f, 4.0f, -5.0f, 1.0f}).expand({50, 6});
+  // No translation moves: S is the largest |value| (the rig's offsets), 5.
+  const auto by_size = rig::Normalizer::fit({offsets}, schema);
+  CHECK(torch::allclose(by_size.scale(), torch::full({6}, 3 * 1e-2 * 5.0f)));
+  CHECK(by_size.constant_slots() == std::vector<int64_t>{0, 1, 2, 3, 4, 5});
+  // Every translation 0: 1 file unit.
+  const auto zero = rig::Normalizer::fit({torch::zeros({50, 6})}, schema);
+  CHECK(torch::allclose(zero.scale(), torch::full({6}, 3 * 1e-2f)));
+  // A large constant (float rounding in its std) is not motion: the moving slot sets S.
+  auto mixed = torch::zeros({50, 6});
+  mixed.select(1, 0).fill_(123456.7f);
+  mixed.select(1, 4).copy_(torch::arange(50, torch::kFloat) * 0.1f);
+  const auto m = rig::Normalizer::fit({mixed}, schema);
+  const double s = mixed.select(1, 4).to(torch::kDouble).std(0, false).item<double>();
+  CHECK(m.scale()[0].item<double>() == Approx(3 * 1e-2 * s).epsilon(1e-6));
+  CHECK(m.constant_slots() == std::vector<int64_t>{0, 1, 2, 3, 5});
+  // Statistics without constant slots keep their JSON (no "constant" key).
+  auto moving = torch::randn({50, 6});
+  CHECK_FALSE(rig::Normalizer::fit({moving}, schema).to_json().contains("constant"));
 }
 
 TEST_CASE("root relative to the first frame; discrete held from the last keypose", "[data]") {

@@ -817,3 +817,84 @@ TEST_CASE("the AIS head's fused blend follows the paper's equations, forward and
     }
   }
 }
+
+TEST_CASE("interpolated slots are exactly the keyposes' interpolation and invisible to the rest",
+          "[models]") {
+  const auto schema = tiny_schema();  // the 6D block 0..5, then two translations 6..8 and 9..11
+  const std::vector<int64_t> slots{0, 1, 2, 3, 4, 5, 10};
+  std::vector<int64_t> rest;
+  for (int64_t d = 0; d < schema.pose_dim(); ++d) {
+    if (std::find(slots.begin(), slots.end(), d) == slots.end()) rest.push_back(d);
+  }
+  const auto routed = torch::tensor(slots), others = torch::tensor(rest);
+  for (const auto& encoder : all_encoders()) {
+    for (const auto& head : all_heads()) {
+      INFO("encoder " << encoder << ", head " << head);
+      const auto config = tiny_config(encoder, head);
+      torch::manual_seed(23);
+      auto ex = random_example(schema, 16);
+      torch::manual_seed(24);
+      auto plain = models::build_model(config, schema);
+      torch::manual_seed(24);
+      auto model = models::build_model(config, schema);
+      plain->eval();
+      model->eval();
+      model->options.interpolated(slots);
+      torch::NoGradGuard no_grad;
+      const auto& b = ex.batch;
+      auto out = model->forward(b).p_pred;
+      // p_prev + w (p_next - p_prev) on the routed slots, 0 on padding, bit for bit.
+      auto pp = b.p_prev.index_select(2, routed), pn = b.p_next.index_select(2, routed);
+      auto expected = pp + b.w.unsqueeze(2) * (pn - pp);
+      expected = torch::where(b.valid.unsqueeze(2), expected, torch::zeros_like(expected));
+      CHECK(torch::equal(out.index_select(2, routed), expected));
+      // The routed controllers moving wildly changes nothing else...
+      auto wild = ex.poses.clone();
+      wild.index_copy_(2, routed, 100 * torch::randn({3, 16, 7}));
+      const auto moved = rig::make_masked_batch(wild, b.keymask, b.lengths);
+      auto out_moved = model->forward(moved).p_pred;
+      CHECK(torch::equal(out_moved.index_select(2, others), out.index_select(2, others)));
+      // ...and no routing is the model build_model makes without statistics.
+      model->options.interpolated({});
+      CHECK(torch::equal(model->forward(b).p_pred, plain->forward(b).p_pred));
+    }
+  }
+}
+
+TEST_CASE("interpolated slots come from the normaliser and travel in checkpoints", "[models]") {
+  const auto schema = tiny_schema();
+  const auto config = tiny_config("bilstm", "ais");
+  auto poses = random_poses(1, 40, schema)[0];
+  // No constant slot: build_model with the statistics is the model without them.
+  const auto moving = rig::Normalizer::fit({poses}, schema);
+  REQUIRE(moving.constant_slots().empty());
+  CHECK(models::build_model(config, schema, &moving)->options.interpolated().empty());
+  poses.narrow(1, 9, 3).fill_(0.5);  // trans1 constant
+  const auto norm = rig::Normalizer::fit({poses}, schema);
+  REQUIRE(norm.constant_slots() == std::vector<int64_t>{9, 10, 11});
+  torch::manual_seed(8);
+  auto model = models::build_model(config, schema, &norm);
+  CHECK(model->options.interpolated() == norm.constant_slots());
+  const auto path = temp_path("interpolated.ckpt");
+  models::save_checkpoint(path, *model, config, schema, &norm);
+  auto loaded = models::load_checkpoint(path);
+  CHECK(loaded.model->options.interpolated() == norm.constant_slots());
+  CHECK(loaded.normalizer->constant_slots() == norm.constant_slots());
+  torch::manual_seed(9);
+  auto ex = random_example(schema);
+  model->eval();
+  torch::NoGradGuard no_grad;
+  CHECK(torch::equal(loaded.model->forward(ex.batch).p_pred, model->forward(ex.batch).p_pred));
+  // A model without routed slots writes the header it always did.
+  auto unrouted = models::build_model(config, schema);
+  models::save_checkpoint(path, *unrouted, config, schema, &moving);
+  CHECK_FALSE(models::read_checkpoint_header(path).contains("interpolated"));
+  CHECK(models::load_checkpoint(path).model->options.interpolated().empty());
+  // Slots out of range or out of order are refused at the forward.
+  model->options.interpolated({3, 2});
+  CHECK_THROWS_WITH(model->forward(ex.batch),
+                    Catch::Contains("interpolated slots must be increasing slots of [0, 12)"));
+  model->options.interpolated({12});
+  CHECK_THROWS_WITH(model->forward(ex.batch), Catch::Contains("got 12 at 0"));
+  std::filesystem::remove(path);
+}

@@ -5,13 +5,19 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <thread>
 
 #include "aislib/config/reader.h"
 #include "aislib/core/error.h"
 #include "aislib/data/dataset.h"
+#include "aislib/eval/baselines.h"
+#include "aislib/eval/evaluator.h"
+#include "aislib/geometry/rotations.h"
+#include "aislib/schedules/eval_sets.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/train/config.h"
 #include "aislib/train/experiment.h"
@@ -19,6 +25,7 @@
 #include "aislib/train/pipeline.h"
 #include "aislib/train/trainer.h"
 #include "support.h"
+#include "support_files.h"
 
 namespace fs = std::filesystem;
 using namespace aislib;
@@ -60,7 +67,125 @@ std::string file_bytes(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
+/// A small hand-keyed-like rig: a travelling root, four rotating bones and a prop bone. The
+/// prop sits still in every clip but `prop_moves` ones, where it swings in x and y. Production
+/// keys every 5 to 7 frames.
+rig::Clip prop_clip(const std::string& name, int64_t n, uint64_t seed, bool prop_moves) {
+  rig::Clip clip;
+  clip.name = name;
+  clip.fps = 30;
+  std::vector<rig::Controller> controllers{
+      {"root", {{"translate", rig::AttributeKind::kTranslation}}}};
+  for (const char* bone : {"spine", "arm", "head", "leg"}) {
+    controllers.push_back({bone, {{"rotate", rig::AttributeKind::kRotation}}});
+  }
+  controllers.push_back({"prop", {{"translate", rig::AttributeKind::kTranslation}}});
+  clip.schema = rig::RigSchema(controllers);
+  clip.root_controller = 0;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  auto t = torch::arange(n, torch::kDouble);
+  auto pose = torch::zeros({n, clip.schema.pose_dim()}, torch::kDouble);
+  pose.select(1, 0).copy_((0.03 + 0.02 * u(rng)) * t);
+  pose.select(1, 1).copy_(1 + 0.2 * torch::sin(t / (4 + 2 * u(rng))));
+  pose.select(1, 2).copy_(0.3 * torch::sin(t / (8 + 4 * u(rng))));
+  for (int c = 1; c <= 4; ++c) {
+    auto angle = (0.4 + 0.4 * u(rng)) * torch::sin(t / (5 + 5 * u(rng)) + 6.3 * u(rng));
+    auto axis = torch::tensor({u(rng) - 0.5, u(rng) - 0.5, u(rng) + 0.5}, torch::kDouble);
+    axis = axis / axis.norm();
+    auto q = torch::cat({torch::cos(angle / 2).unsqueeze(1),
+                         torch::sin(angle / 2).unsqueeze(1) * axis.unsqueeze(0)},
+                        1);
+    pose.narrow(1, clip.schema.slice(clip.schema.controllers()[c].name, "rotate").offset, 6)
+        .copy_(geometry::quat_to_sixd(q));
+  }
+  const int prop = clip.schema.slice("prop", "translate").offset;
+  pose.select(1, prop).fill_(0.2);
+  pose.select(1, prop + 1).fill_(1.0);
+  if (prop_moves) {
+    pose.select(1, prop).add_(0.3 * torch::sin(t / 8));
+    pose.select(1, prop + 1).add_(0.2 * (1 - torch::cos(t / 10)));
+  }
+  clip.pose = pose.to(torch::kFloat);
+  clip.discrete = torch::zeros({n, 0}, torch::kLong);
+  for (int64_t k = 0; k < n - 1; k += 5 + static_cast<int64_t>(rng() % 3)) {
+    clip.production_keys.push_back(k);
+  }
+  clip.production_keys.push_back(n - 1);
+  return clip;
+}
+
 }  // namespace
+
+TEST_CASE(
+    "a controller constant in training and moving at test: bounded scores, AIS-BiLSTM "
+    "within 2x of SLERP, and a warning naming it",
+    "[train]") {
+  std::vector<rig::Clip> clips;
+  for (int i = 0; i < 8; ++i) clips.push_back(prop_clip("clip" + std::to_string(i), 90, i, false));
+  clips.push_back(prop_clip("held_out", 90, 99, true));
+  train::PreparedData data;
+  std::string log;
+  {
+    testing::ScopedLogLevel warn(core::LogLevel::kWarn);
+    testing::StderrCapture capture;
+    data = train::prepare_data(std::move(clips), 0.0, "held", 0.2, 0, 32);
+    log = capture.text();
+  }
+  REQUIRE(data.test.size() == 1);
+  const int prop = data.schema.slice("prop", "translate").offset;
+  CHECK(data.normalizer.constant_slots() == std::vector<int64_t>{prop, prop + 1, prop + 2});
+  INFO("log: " << log);
+  CHECK(log.find("constant or nearly so in the training clips") != std::string::npos);
+  CHECK(log.find(": prop.translate;") != std::string::npos);
+
+  const auto dir = train_temp_dir("constant_prop");
+  auto doc = config::Document::from_string(
+      "name: prop\n"
+      "data: {window: 32, eval_window: 32, eval_stride: 32}\n"
+      "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 16}}\n"
+      "  head: {name: ais, mlp: {depth: 2, width: 32}}\n"
+      "schedule: {name: production}\n"
+      "train: {steps: 300, batch_size: 8, val_every: 100, log_every: 100, threads: 1, workers: 1,\n"
+      "        optim: {lr: 0.003, warmup_steps: 20}}\n");
+  const auto config = train::read_run_config(doc);
+  train::TrainerOptions options;
+  options.run_dir = dir;
+  options.quiet = true;
+  const auto result = train::train(config, data, options);
+  REQUIRE(result.finished);
+
+  // The Prod set of the held-out clip, scored as ais eval does.
+  const auto set = schedules::make_eval_set(schedules::EvalSetKind::kProd, data.clips, data.test,
+                                            &data.normalizer);
+  std::vector<eval::EvalSequence> sequences;
+  for (size_t e = 0; e < set.clips.size(); ++e) {
+    const auto& c = data.clips[set.clips[e]];
+    auto pose = rig::make_root_relative(c.pose, c.schema, c.root_controller);
+    sequences.push_back({c.name, data.normalizer.normalise(pose), set.keys[e]});
+  }
+  // Bounded inputs: the prop's swing is a few tens of floored sigmas, not thousands.
+  CHECK(sequences[0].pose.abs().max().item<float>() < 100);
+  const auto subject = eval::make_subject(dir + "/best.ckpt");
+  const auto ais = eval::evaluate_sequences(sequences, subject.predictor, data.schema);
+  const auto slerp = eval::evaluate_sequences(sequences, eval::make_baseline("slerp"), data.schema);
+  INFO("AIS-BiLSTM Prod STL1 " << ais.stl1 << ", SLERP " << slerp.stl1);
+  REQUIRE(std::isfinite(ais.stl1));
+  REQUIRE(std::isfinite(slerp.stl1));
+  CHECK(slerp.stl1 > 0);
+  CHECK(ais.stl1 <= 2 * slerp.stl1);
+  // The checkpoint routes the prop through interpolation: it predicts what SLERP does there.
+  const auto& seq = sequences[0];
+  const int64_t n = seq.pose.size(0);
+  const auto batch = rig::make_masked_batch(seq.pose.unsqueeze(0),
+                                            rig::keymask_from_indices(seq.keys, n).unsqueeze(0),
+                                            torch::tensor(std::vector<int64_t>{n}));
+  const auto slots = torch::tensor(std::vector<int64_t>{prop, prop + 1, prop + 2});
+  const auto ais_prop = subject.predictor(batch, data.schema).index_select(2, slots);
+  const auto slerp_prop = eval::make_baseline("slerp")(batch, data.schema).index_select(2, slots);
+  CHECK(torch::allclose(ais_prop, slerp_prop, 1e-5, 1e-5));
+  fs::remove_all(dir);
+}
 
 TEST_CASE("a config with three mistakes reports all three with paths and suggestions", "[train]") {
   const auto dir = train_temp_dir("cfg");

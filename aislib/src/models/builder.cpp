@@ -4,6 +4,7 @@
 
 #include "aislib/models/mlp.h"
 #include "aislib/models/registry.h"
+#include "aislib/rig/clip.h"
 
 namespace aislib::models {
 
@@ -73,12 +74,15 @@ HeadOptions head_options(const config::HeadConfig& head, int64_t hidden_dim,
       .diffusion(head.condmdi);
 }
 
-Model build_model(const config::ModelConfig& config, const rig::RigSchema& schema) {
+Model build_model(const config::ModelConfig& config, const rig::RigSchema& schema,
+                  const rig::Normalizer* normalizer) {
   const auto layout = PoseLayout::from_schema(schema);
   auto encoder = encoder_registry().get(config.encoder.name)(config.encoder, layout.pose_dim + 1);
   auto head = head_registry().get(config.head.name)(
       head_options(config.head, encoder->output_dim(), layout));
-  return Model(encoder, head, ModelOptions().enforce_keyposes(config.enforce_keyposes));
+  auto options = ModelOptions().enforce_keyposes(config.enforce_keyposes);
+  if (normalizer != nullptr) options.interpolated(normalizer->constant_slots());
+  return Model(encoder, head, options);
 }
 
 }  // namespace aislib::models

@@ -343,6 +343,18 @@ Checkpoint load_parsed(const Parsed& p, const std::string& path) {
     }
   }
   load_into(p, path, *ck.model);
+  // Checkpoints written before models interpolated constant slots have no such key.
+  if (p.header.contains("interpolated")) {
+    std::vector<int64_t> slots;
+    try {
+      slots = p.header.at("interpolated").get<std::vector<int64_t>>();
+    } catch (const nlohmann::json::exception& e) {
+      throw CheckpointError("checkpoint " + path + ": interpolated: " + e.what());
+    }
+    const auto problem = rig::slot_list_problem(slots, ck.schema.pose_dim());
+    if (!problem.empty()) throw CheckpointError("checkpoint " + path + ": interpolated " + problem);
+    ck.model->options.interpolated(slots);
+  }
   ck.model->eval();
   return ck;
 }
@@ -415,6 +427,8 @@ void save_checkpoint(const std::string& path, const ModelImpl& model,
                            {"normalizer", normalizer ? normalizer->to_json() : nlohmann::json()},
                            {"metadata", metadata},
                            {"tensors", tensors}};
+  // Only when there are some: other checkpoints keep their bytes.
+  if (!model.options.interpolated().empty()) header["interpolated"] = model.options.interpolated();
   const std::string text = header.dump();
   const size_t data_start = align_up(kFixedHeader + text.size());
   std::string bytes(data_start + offset + 8, '\0');

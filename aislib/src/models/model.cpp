@@ -53,11 +53,25 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
   expect_shape(batch.lengths, "lengths", {b});
 
   if (target) expect_shape(*target, "target", {b, n, d});
-  auto h = encoder->forward(batch.s0, batch.lengths);
+  torch::Tensor interpolated;
+  if (!options.interpolated().empty()) {
+    const auto problem = rig::slot_list_problem(options.interpolated(), d);
+    if (!problem.empty()) throw std::invalid_argument("interpolated " + problem);
+    interpolated = torch::tensor(options.interpolated(), torch::kLong).to(batch.s0.device());
+  }
+  auto h = encoder->forward(
+      interpolated.defined() ? batch.s0.index_fill(2, interpolated, 0.0) : batch.s0, batch.lengths);
   ModelOutput out = target ? head->forward_train(h, batch, *target) : head->forward(h, batch);
   if (out.p_pred.size(-1) != d) {
     throw std::invalid_argument(
         fmt::format("the head predicts D = {} but the batch has D = {}", out.p_pred.size(-1), d));
+  }
+  if (interpolated.defined()) {
+    const auto w = batch.w.to(batch.p_prev.scalar_type()).unsqueeze(2);
+    out.p_pred =
+        out.p_pred.index_copy(2, interpolated,
+                              lerp_keyposes(batch.p_prev.index_select(2, interpolated),
+                                            batch.p_next.index_select(2, interpolated), w));
   }
   if (options.enforce_keyposes()) {
     // At a keypose l(t) = t, so p_prev holds the input keypose itself.
@@ -76,7 +90,11 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
 
 void ModelImpl::pretty_print(std::ostream& stream) const {
   stream << "Model(encoder=" << encoder->name() << ", head=" << head->name()
-         << ", enforce_keyposes=" << (options.enforce_keyposes() ? "true" : "false") << ")";
+         << ", enforce_keyposes=" << (options.enforce_keyposes() ? "true" : "false");
+  if (!options.interpolated().empty()) {
+    stream << ", interpolated=" << options.interpolated().size() << " slots";
+  }
+  stream << ")";
 }
 
 int64_t count_parameters(const torch::nn::Module& module) {

@@ -439,8 +439,34 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
 // ---------------------------------------------------------------------------------------------
 // Normalisation
 
-Normalizer Normalizer::fit(const std::vector<torch::Tensor>& training_poses, const RigSchema& schema,
-                           double min_std) {
+namespace {
+
+/// The rig's translation scale S (StdFloors::translation): the largest std of a translation slot
+/// that moves (std above float resolution of its values); when none moves, the largest |value| of
+/// a translation slot (the rig's offsets); when every translation is 0, 1 file unit.
+double translation_scale(const RigSchema& schema, const std::vector<double>& std,
+                         const std::vector<double>& magnitude) {
+  double moving = 0, size = 0;
+  for (const auto& s : schema.slices()) {
+    if (s.kind != AttributeKind::kTranslation) continue;
+    for (int d = s.offset; d < s.offset + s.width; ++d) {
+      if (std[d] > 1e-6 * magnitude[d]) moving = std::max(moving, std[d]);
+      size = std::max(size, magnitude[d]);
+    }
+  }
+  if (moving > 0) return moving;
+  return size > 0 ? size : 1.0;
+}
+
+std::vector<double> as_doubles(const torch::Tensor& t) {
+  auto c = t.to(torch::kDouble).contiguous();
+  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
+}
+
+}  // namespace
+
+Normalizer Normalizer::fit(const std::vector<torch::Tensor>& training_poses,
+                           const RigSchema& schema, const StdFloors& floors) {
   if (training_poses.empty()) throw core::DataError("cannot fit normalisation statistics on no clips");
   const int D = schema.pose_dim();
   std::vector<torch::Tensor> flat;
@@ -452,14 +478,34 @@ Normalizer Normalizer::fit(const std::vector<torch::Tensor>& training_poses, con
     flat.push_back(p.reshape({-1, D}).to(torch::kDouble));
   }
   auto all = torch::cat(flat, 0);
-  auto mask_vec = schema.normalised_mask();
-  std::vector<uint8_t> m(mask_vec.begin(), mask_vec.end());
-  auto mask = torch::tensor(m, torch::kUInt8).to(torch::kBool);
-  auto mean = all.mean(0);
-  auto std = all.std(0, /*unbiased=*/false).clamp_min(min_std);
+  auto mean = as_doubles(all.mean(0));
+  auto std = as_doubles(all.std(0, /*unbiased=*/false));
+  const auto magnitude = as_doubles(all.abs().amax(0));
+  const double translation_floor = floors.translation * translation_scale(schema, std, magnitude);
+  const auto normalised = schema.normalised_mask();
   Normalizer n;
-  n.mean_ = torch::where(mask, mean, torch::zeros_like(mean)).to(torch::kFloat);
-  n.scale_ = torch::where(mask, 3.0 * std, torch::ones_like(std)).to(torch::kFloat);
+  std::vector<double> scale(D, 1.0);
+  for (const auto& s : schema.slices()) {
+    double floor = floors.scalar;
+    if (s.kind == AttributeKind::kTranslation) floor = translation_floor;
+    if (s.kind == AttributeKind::kRotation) floor = floors.rotation;
+    if (s.kind == AttributeKind::kScale) floor = floors.scale;
+    bool all_constant = true;
+    for (int d = s.offset; d < s.offset + s.width; ++d) all_constant &= std[d] < floor;
+    for (int d = s.offset; d < s.offset + s.width; ++d) {
+      // A rotation is constant only as a whole block: half a 6D block interpolated and half
+      // synthesised would not be a rotation.
+      const bool constant = s.kind == AttributeKind::kRotation ? all_constant : std[d] < floor;
+      if (constant) n.constant_.push_back(d);
+      if (normalised[d]) {
+        scale[d] = 3.0 * std::max(std[d], floor);
+      } else {
+        mean[d] = 0;
+      }
+    }
+  }
+  n.mean_ = torch::tensor(mean, torch::kDouble).to(torch::kFloat);
+  n.scale_ = torch::tensor(scale, torch::kDouble).to(torch::kFloat);
   return n;
 }
 
@@ -472,11 +518,10 @@ torch::Tensor Normalizer::denormalise(const torch::Tensor& pose) const {
 }
 
 nlohmann::json Normalizer::to_json() const {
-  auto as_vec = [](const torch::Tensor& t) {
-    auto c = t.to(torch::kDouble).contiguous();
-    return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
-  };
-  return {{"mean", as_vec(mean_)}, {"scale", as_vec(scale_)}};
+  nlohmann::json j = {{"mean", as_doubles(mean_)}, {"scale", as_doubles(scale_)}};
+  // Only when there are some: statistics without constant slots keep their bytes.
+  if (!constant_.empty()) j["constant"] = constant_;
+  return j;
 }
 
 Normalizer Normalizer::from_json(const nlohmann::json& j) {
@@ -490,6 +535,10 @@ Normalizer Normalizer::from_json(const nlohmann::json& j) {
   for (double m : mean) {
     if (!std::isfinite(m)) throw core::DataError("normaliser mean must be finite");
   }
+  // Statistics saved before constant slots existed have none.
+  if (j.contains("constant")) n.constant_ = j.at("constant").get<std::vector<int64_t>>();
+  const auto problem = slot_list_problem(n.constant_, static_cast<int64_t>(mean.size()));
+  if (!problem.empty()) throw core::DataError("normaliser constant " + problem);
   n.mean_ = torch::tensor(mean, torch::kDouble).to(torch::kFloat);
   n.scale_ = torch::tensor(scale, torch::kDouble).to(torch::kFloat);
   return n;

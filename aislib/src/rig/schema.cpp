@@ -49,6 +49,16 @@ AttributeKind parse_attribute_kind(const std::string& name) {
                               "' (known: translation, rotation, scale, scalar, discrete)");
 }
 
+std::string slot_list_problem(const std::vector<int64_t>& slots, int64_t pose_dim) {
+  for (size_t i = 0; i < slots.size(); ++i) {
+    if (slots[i] < 0 || slots[i] >= pose_dim || (i > 0 && slots[i] <= slots[i - 1])) {
+      return "slots must be increasing slots of [0, " + std::to_string(pose_dim) + "), got " +
+             std::to_string(slots[i]) + " at " + std::to_string(i);
+    }
+  }
+  return "";
+}
+
 RigSchema::RigSchema(std::vector<Controller> controllers) {
   for (auto& c : controllers) add_controller(std::move(c));
 }
@@ -124,6 +134,27 @@ std::vector<std::string> RigSchema::dimension_names() const {
     const std::string base = controllers_[s.controller].name + "." +
                              controllers_[s.controller].attributes[s.attribute].name;
     for (int i = 0; i < s.width; ++i) out.push_back(base + "[" + std::to_string(i) + "]");
+  }
+  return out;
+}
+
+std::vector<std::string> RigSchema::attribute_names(const std::vector<int64_t>& slots) const {
+  std::vector<bool> listed(pose_dim_, false);
+  for (int64_t d : slots) {
+    if (d >= 0 && d < pose_dim_) listed[d] = true;
+  }
+  std::vector<std::string> out;
+  for (const auto& s : slices_) {
+    std::string axes;
+    int count = 0;
+    for (int i = 0; i < s.width; ++i) {
+      if (!listed[s.offset + i]) continue;
+      axes += (count++ ? "," : "") + std::to_string(i);
+    }
+    if (count == 0) continue;
+    std::string name = controllers_[s.controller].name + "." +
+                       controllers_[s.controller].attributes[s.attribute].name;
+    out.push_back(count == s.width ? name : name + "[" + axes + "]");
   }
   return out;
 }

@@ -1,5 +1,6 @@
 #include "aislib/train/pipeline.h"
 
+#include <fmt/format.h>
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -8,6 +9,7 @@
 #include <string>
 
 #include "aislib/core/error.h"
+#include "aislib/core/logging.h"
 #include "aislib/data/dataset.h"
 #include "aislib/schedules/rng.h"
 
@@ -58,6 +60,18 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
     }
   }
   out.normalizer = rig::Normalizer::fit(stats, out.schema);
+  if (const auto& constant = out.normalizer.constant_slots(); !constant.empty()) {
+    const auto names = out.schema.attribute_names(constant);
+    constexpr size_t kListed = 20;
+    std::string list;
+    for (size_t i = 0; i < std::min(names.size(), kListed); ++i) list += (i ? ", " : "") + names[i];
+    if (names.size() > kListed) list += fmt::format(" and {} more", names.size() - kListed);
+    core::log_warn(
+        "{} of the rig's {} pose slots are constant or nearly so in the training clips (std below "
+        "the floor of their kind, docs/data.md): {}; the model predicts them by interpolation "
+        "between the keyposes alone",
+        constant.size(), out.schema.pose_dim(), list);
+  }
   out.clips = std::move(clips);
   return out;
 }

@@ -281,7 +281,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
   core::use_threads(static_cast<int>(tc.threads));
 
   torch::manual_seed(tc.seed);
-  auto model = models::build_model(config.model, data.schema);
+  auto model = models::build_model(config.model, data.schema, &data.normalizer);
   train::PoseLossOptions loss_options(data.schema.pose_dim());
   loss_options.weighting(tc.loss == "l1" ? train::LossWeighting::kNone
                                          : train::LossWeighting::kUncertainty);

@@ -9,6 +9,10 @@
 #include "aislib/models/model.h"
 #include "aislib/rig/schema.h"
 
+namespace aislib::rig {
+class Normalizer;
+}
+
 namespace aislib::models {
 
 /// The names a config may use, from the registries and the MLP activation table.
@@ -34,7 +38,9 @@ rig::RigSchema schema_from_config(const config::RigConfig& rig);
 HeadOptions head_options(const config::HeadConfig& head, int64_t hidden_dim,
                          const PoseLayout& layout);
 
-/// Encoder and head from the registries, D from the schema.
-Model build_model(const config::ModelConfig& config, const rig::RigSchema& schema);
+/// Encoder and head from the registries, D from the schema. With the training statistics, the
+/// slots they find constant are predicted by interpolation alone (ModelOptions::interpolated).
+Model build_model(const config::ModelConfig& config, const rig::RigSchema& schema,
+                  const rig::Normalizer* normalizer = nullptr);
 
 }  // namespace aislib::models

@@ -9,7 +9,8 @@
 //   [16, 24)  uint64 H, the JSON header's size in bytes
 //   [24, 32)  uint64 total file size in bytes
 //   [32, 32+H) JSON header: {"model": config, "schema": RigSchema, "normalizer": .. | null,
-//              "metadata": .., "tensors": [{"name", "dtype", "shape", "offset", "bytes"}]}
+//              "metadata": .., "tensors": [{"name", "dtype", "shape", "offset", "bytes"}],
+//              "interpolated": [slots] when the model has some (ModelOptions::interpolated)}
 //   zero padding to a multiple of 64, then the raw tensor data (offsets relative to its start,
 //   each a multiple of 64), then a uint64 FNV-1a-64 checksum of every preceding byte.
 // Files are written to a temporary file beside the target, fsync'ed and renamed (atomic).
@@ -38,11 +39,14 @@ struct Checkpoint {
   rig::RigSchema schema;
   std::optional<rig::Normalizer> normalizer;
   nlohmann::json metadata;  ///< whatever the caller saved (e.g. training step); null if none
-  Model model{nullptr};     ///< rebuilt from config + schema, weights loaded, in eval mode
+  /// Rebuilt from config + schema, with the saved model's interpolated slots
+  /// (ModelOptions::interpolated), weights loaded, in eval mode.
+  Model model{nullptr};
 };
 
-/// Saves `model`, which must be the model build_model(config, schema) makes (checked: the file
-/// must load). Throws CheckpointError / core::IoError naming the file.
+/// Saves `model`, which must be the model build_model(config, schema) makes up to its
+/// interpolated slots, which are saved with it (checked: the file must load). Throws
+/// CheckpointError / core::IoError naming the file.
 void save_checkpoint(const std::string& path, const ModelImpl& model,
                      const config::ModelConfig& config, const rig::RigSchema& schema,
                      const rig::Normalizer* normalizer = nullptr,

@@ -7,6 +7,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "aislib/models/encoder.h"
 #include "aislib/models/head.h"
@@ -18,6 +19,11 @@ struct ModelOptions {
   /// Write the input keyposes back into p_pred at key frames, so that they are reproduced exactly
   /// (default on: animators' keys must not move).
   TORCH_ARG(bool, enforce_keyposes) = true;
+  /// Slots of p predicted by interpolation alone, p_prev + w (p_next - p_prev), whatever the head
+  /// says; the encoder reads 0 there. For controllers constant in the training data
+  /// (rig::Normalizer::constant_slots): the network never saw them move, and their values at test
+  /// time must not reach the other slots. Increasing slot indices; empty: the model is unchanged.
+  TORCH_ARG(std::vector<int64_t>, interpolated) = {};
 };
 
 class ModelImpl : public torch::nn::Module {

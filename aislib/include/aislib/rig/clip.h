@@ -68,21 +68,39 @@ RigSchema union_schema(const std::vector<RigSchema>& schemas);
 /// Global joint positions [N, J, 3] of a skeleton clip (FK), float64.
 torch::Tensor joint_positions(const Clip& clip);
 
+/// The std floor of every attribute kind (docs/data.md, "Normalisation"): 1 % of the kind's own
+/// scale. A slot whose training std is below its kind's floor counts as constant: on normalised
+/// kinds its std becomes the floor (a controller that barely moves in training stays bounded when
+/// it moves at test time), and models predict it by interpolation alone (constant_slots()).
+struct StdFloors {
+  /// Translations: this fraction of the rig's translation scale S, the largest training std of
+  /// any translation slot (file units). When no translation moves (S below float resolution),
+  /// S is the largest |value| of a translation slot (the rig's offsets), else 1 file unit.
+  double translation = 1e-2;
+  double rotation = 1e-2;  ///< 6D units (≈ radians for small angles); not normalised
+  double scale = 1e-2;     ///< dimensionless (1 = rest size)
+  double scalar = 1e-2;    ///< the property's own units; not normalised
+};
+
 /// Translation/scale normalisation by three times the training-set standard deviation (paper):
-/// p'_d = (p_d - mean_d) / (3 std_d) on translation and scale slots; rotation slots untouched.
-/// Mean subtraction is our choice (scales sit near 1, so dividing alone would not centre them);
-/// std is floored at `min_std` so that constant dimensions stay finite.
+/// p'_d = (p_d - mean_d) / (3 std_d) on translation and scale slots; rotation and scalar slots
+/// untouched. Mean subtraction is our choice (scales sit near 1, so dividing alone would not
+/// centre them); std is floored per kind (StdFloors).
 class Normalizer {
  public:
   Normalizer() = default;
   /// Fits on training poses [..., D]; callers make each window root-relative first (see
   /// make_root_relative), as the statistics are of what the network sees.
   static Normalizer fit(const std::vector<torch::Tensor>& training_poses, const RigSchema& schema,
-                        double min_std = 1e-4);
+                        const StdFloors& floors = {});
   torch::Tensor normalise(const torch::Tensor& pose) const;    ///< [..., D]
   torch::Tensor denormalise(const torch::Tensor& pose) const;  ///< [..., D]
   const torch::Tensor& mean() const { return mean_; }          ///< [D] float32, 0 on rotation slots
   const torch::Tensor& scale() const { return scale_; }  ///< [D] float32 = 3 std, 1 on rotations
+  /// Slots constant in the training data (std below the kind's floor; a rotation counts only as
+  /// a whole 6D block), increasing. Models predict them by interpolation alone
+  /// (models::ModelOptions::interpolated).
+  const std::vector<int64_t>& constant_slots() const { return constant_; }
   bool defined() const { return mean_.defined(); }
 
   nlohmann::json to_json() const;
@@ -93,6 +111,7 @@ class Normalizer {
  private:
   torch::Tensor mean_;
   torch::Tensor scale_;
+  std::vector<int64_t> constant_;
 };
 
 /// Root translation relative to the first frame of the sequence: subtracts frame 0's value of the

@@ -6,6 +6,7 @@
 // scale 3, scalar 1. Discrete attributes (FK/IK switches, selectors) are not part of p: they are
 // carried in a separate integer-valued vector and held from the last input keypose.
 
+#include <cstdint>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
@@ -48,6 +49,10 @@ struct DiscreteSlot {
   int index = 0;
 };
 
+/// Empty when `slots` are increasing slot indices of [0, pose_dim); otherwise what is wrong, e.g.
+/// "slots must be increasing slots of [0, 12), got 12 at 0".
+std::string slot_list_problem(const std::vector<int64_t>& slots, int64_t pose_dim);
+
 class RigSchema {
  public:
   RigSchema() = default;
@@ -72,6 +77,9 @@ class RigSchema {
   std::vector<bool> normalised_mask() const;
   /// Human-readable name of every slot, e.g. "Hips.rotate[2]".
   std::vector<std::string> dimension_names() const;
+  /// The attributes that `slots` (slot indices of p, any order) fall in, in schema order:
+  /// "Prop.translate" when every slot of the attribute is listed, "Prop.translate[0,2]" otherwise.
+  std::vector<std::string> attribute_names(const std::vector<int64_t>& slots) const;
 
   /// The slice of (controller, attribute), or throws std::out_of_range naming both.
   const PoseSlice& slice(const std::string& controller, const std::string& attribute) const;
