@@ -172,7 +172,7 @@ TEST_CASE("time features hold w_t and the gap's length; the encoder gets D + 3 i
   auto poses = torch::randn({1, 8, 6});
   auto keymask = rig::keymask_from_indices({0, 3, 7}, 8).unsqueeze(0);
   auto batch = rig::make_masked_batch(poses, keymask, torch::tensor({8}, torch::kLong));
-  auto s0 = models::with_time_features(batch);
+  auto s0 = models::with_time_features(batch.s0, batch);
   REQUIRE(s0.sizes() == torch::IntArrayRef({1, 8, 9}));
   CHECK(s0[0][2][7].item<float>() == Approx(2.0 / 3.0));                // w at t = 2 in gap 0..3
   CHECK(s0[0][2][8].item<float>() == Approx(std::log1p(3.0) / 4.0));   // gap length 3

@@ -26,11 +26,11 @@ torch::Tensor zero_padding(const torch::Tensor& t, const torch::Tensor& valid3) 
 
 }  // namespace
 
-torch::Tensor with_time_features(const rig::MaskedBatch& batch) {
+torch::Tensor with_time_features(const torch::Tensor& s0, const rig::MaskedBatch& batch) {
   // Padding: prev = next = the last real frame, w = 0, so both features are 0 there.
-  auto gap = (batch.next_index - batch.prev_index).to(batch.s0.scalar_type());
-  auto features = torch::stack({batch.w.to(batch.s0.scalar_type()), torch::log1p(gap) / 4.0}, -1);
-  return torch::cat({batch.s0, features}, -1);
+  auto gap = (batch.next_index - batch.prev_index).to(s0.scalar_type());
+  auto features = torch::stack({batch.w.to(s0.scalar_type()), torch::log1p(gap) / 4.0}, -1);
+  return torch::cat({s0, features}, -1);
 }
 
 ModelImpl::ModelImpl(std::shared_ptr<Encoder> encoder_, std::shared_ptr<Head> head_,
@@ -60,11 +60,26 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
   expect_shape(batch.lengths, "lengths", {b});
 
   if (target) expect_shape(*target, "target", {b, n, d});
-  auto h = encoder->forward(options.time_features() ? with_time_features(batch) : batch.s0, batch.lengths);
+  torch::Tensor interpolated;
+  if (!options.interpolated().empty()) {
+    const auto problem = rig::slot_list_problem(options.interpolated(), d);
+    if (!problem.empty()) throw std::invalid_argument("interpolated " + problem);
+    interpolated = torch::tensor(options.interpolated(), torch::kLong).to(batch.s0.device());
+  }
+  auto s0 = interpolated.defined() ? batch.s0.index_fill(2, interpolated, 0.0) : batch.s0;
+  if (options.time_features()) s0 = with_time_features(s0, batch);
+  auto h = encoder->forward(s0, batch.lengths);
   ModelOutput out = target ? head->forward_train(h, batch, *target) : head->forward(h, batch);
   if (out.p_pred.size(-1) != d) {
     throw std::invalid_argument(
         fmt::format("the head predicts D = {} but the batch has D = {}", out.p_pred.size(-1), d));
+  }
+  if (interpolated.defined()) {
+    const auto w = batch.w.to(batch.p_prev.scalar_type()).unsqueeze(2);
+    out.p_pred =
+        out.p_pred.index_copy(2, interpolated,
+                              lerp_keyposes(batch.p_prev.index_select(2, interpolated),
+                                            batch.p_next.index_select(2, interpolated), w));
   }
   if (options.enforce_keyposes()) {
     // At a keypose l(t) = t, so p_prev holds the input keypose itself.
@@ -83,8 +98,12 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
 
 void ModelImpl::pretty_print(std::ostream& stream) const {
   stream << "Model(encoder=" << encoder->name() << ", head=" << head->name()
-         << ", enforce_keyposes=" << (options.enforce_keyposes() ? "true" : "false")
-         << (options.time_features() ? ", time_features=true" : "") << ")";
+         << ", enforce_keyposes=" << (options.enforce_keyposes() ? "true" : "false");
+  if (options.time_features()) stream << ", time_features=true";
+  if (!options.interpolated().empty()) {
+    stream << ", interpolated=" << options.interpolated().size() << " slots";
+  }
+  stream << ")";
 }
 
 int64_t count_parameters(const torch::nn::Module& module) {

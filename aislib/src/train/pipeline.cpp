@@ -1,5 +1,6 @@
 #include "aislib/train/pipeline.h"
 
+#include <fmt/format.h>
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -8,10 +9,31 @@
 #include <string>
 
 #include "aislib/core/error.h"
+#include "aislib/core/logging.h"
 #include "aislib/data/dataset.h"
 #include "aislib/schedules/rng.h"
 
 namespace aislib::train {
+
+namespace {
+
+/// Warns about the slots the normaliser found constant, naming them (first 20).
+void warn_constant_slots(const PreparedData& data) {
+  const auto& constant = data.normalizer.constant_slots();
+  if (constant.empty()) return;
+  const auto names = data.schema.attribute_names(constant);
+  constexpr size_t kListed = 20;
+  std::string list;
+  for (size_t i = 0; i < std::min(names.size(), kListed); ++i) list += (i ? ", " : "") + names[i];
+  if (names.size() > kListed) list += fmt::format(" and {} more", names.size() - kListed);
+  core::log_warn(
+      "{} of the rig's {} pose slots are constant or nearly so in the training clips (std below "
+      "the floor of their kind, docs/data.md): {}; the model predicts them by interpolation "
+      "between the keyposes alone",
+      constant.size(), data.schema.pose_dim(), list);
+}
+
+}  // namespace
 
 PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
                           const std::string& test_pattern, double val_fraction, uint64_t split_seed,
@@ -49,6 +71,7 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
 
   out.clips = std::move(clips);
   out.normalizer = rig::Normalizer::fit(training_windows(out, window), out.schema);
+  warn_constant_slots(out);
   return out;
 }
 
@@ -65,13 +88,16 @@ std::vector<torch::Tensor> training_windows(const PreparedData& data, int64_t wi
   return windows;
 }
 
+
 void add_mirrored_training_clips(PreparedData& data, const rig::MirrorOptions& options, int64_t window) {
   const auto train = data.train;
   for (int i : train) {
     data.clips.push_back(rig::mirror_clip(data.clips[i], options));
     data.train.push_back(static_cast<int>(data.clips.size()) - 1);
   }
+  const auto constant = data.normalizer.constant_slots();
   data.normalizer = rig::Normalizer::fit(training_windows(data, window), data.schema);
+  if (data.normalizer.constant_slots() != constant) warn_constant_slots(data);
 }
 
 torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int64_t length) {

@@ -7,6 +7,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "aislib/models/encoder.h"
 #include "aislib/models/head.h"
@@ -21,13 +22,19 @@ struct ModelOptions {
   /// Append the time features [w_t, log(1 + r(t) - l(t)) / 4] to S0 before the encoder (which is
   /// then built for D + 3 inputs). See config::ModelConfig::time_features.
   TORCH_ARG(bool, time_features) = false;
+  /// Slots of p predicted by interpolation alone, p_prev + w (p_next - p_prev), whatever the head
+  /// says; the encoder reads 0 there. For controllers constant in the training data
+  /// (rig::Normalizer::constant_slots): the network never saw them move, and their values at test
+  /// time must not reach the other slots. Increasing slot indices; empty: the model is unchanged.
+  TORCH_ARG(std::vector<int64_t>, interpolated) = {};
 };
 
 /// The number of time features ModelOptions::time_features appends to S0.
 constexpr int64_t kTimeFeatures = 2;
 
-/// S0 [B, N, D+1] with the time features of `batch` appended: [B, N, D+1+kTimeFeatures].
-torch::Tensor with_time_features(const rig::MaskedBatch& batch);
+/// s0 [B, N, D+1] (the batch's, or a copy with some slots zeroed) with the time features of
+/// `batch` appended: [B, N, D+1+kTimeFeatures].
+torch::Tensor with_time_features(const torch::Tensor& s0, const rig::MaskedBatch& batch);
 
 class ModelImpl : public torch::nn::Module {
  public:
