@@ -5,8 +5,6 @@
 #include <pybind11/stl.h>
 #include <torch/python.h>
 
-#include <algorithm>
-#include <cctype>
 #include <set>
 
 #include "aislib/core/error.h"
@@ -15,31 +13,13 @@
 #include "aislib/infer/input.h"
 #include "aislib/io/bvh.h"
 #include "aislib/io/curves.h"
+#include "aislib/rig/curve_paths.h"
 #include "register.h"
 
 namespace py = pybind11;
 
 namespace aislib::bindings {
 namespace {
-
-/// clip_from_curves' rule: a controller named "root" (any case) with a translation, else the
-/// first controller with one.
-int default_root(const rig::RigSchema& schema) {
-  int first = -1;
-  for (int c = 0; c < static_cast<int>(schema.controllers().size()); ++c) {
-    const auto& ctrl = schema.controllers()[c];
-    const bool translates = std::any_of(
-        ctrl.attributes.begin(), ctrl.attributes.end(),
-        [](const rig::Attribute& a) { return a.kind == rig::AttributeKind::kTranslation; });
-    if (!translates) continue;
-    std::string lower = ctrl.name;
-    std::transform(lower.begin(), lower.end(), lower.begin(),
-                   [](unsigned char ch) { return std::tolower(ch); });
-    if (lower == "root") return c;
-    if (first < 0) first = c;
-  }
-  return first;
-}
 
 py::dict result_dict(const infer::InferResult& r) {
   py::dict d;
@@ -66,7 +46,7 @@ py::dict inbetween_tensor(const infer::Inbetweener& model, const torch::Tensor& 
   const int64_t N = pose.size(0);
   clip.discrete = discrete.is_none() ? torch::zeros({N, clip.schema.discrete_dim()}, torch::kLong)
                                      : discrete.cast<torch::Tensor>().to(torch::kLong);
-  clip.root_controller = root.is_none() ? default_root(clip.schema)
+  clip.root_controller = root.is_none() ? rig::default_root_controller(clip.schema)
                                         : clip.schema.find_controller(root.cast<std::string>());
   if (!root.is_none() && clip.root_controller < 0) {
     throw core::DataError("no controller named '" + root.cast<std::string>() +

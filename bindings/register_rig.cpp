@@ -1,6 +1,7 @@
 // aislib.rig: the controller schema and pose vector p ∈ R^D, clips, normalisation, and the
 // masked network input (S0, p_prev, p_next).
 #include "aislib/rig/clip.h"
+#include "aislib/rig/curve_paths.h"
 #include "aislib/rig/masking.h"
 #include "aislib/rig/schema.h"
 #include "common.h"
@@ -123,6 +124,7 @@ void register_rig(py::module_& root) {
       },
       py::arg("curves"), py::arg("target") = py::none(),
       "A curve file as a rig clip, laid out on `target` when given.");
+  m.attr("OBJECT_CONTROLLER") = rig::kObjectController;
   m.def("union_schema", &rig::union_schema, py::arg("schemas"));
   m.def("joint_positions", &rig::joint_positions, py::arg("clip"),
         py::call_guard<py::gil_scoped_release>(),

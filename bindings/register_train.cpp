@@ -171,7 +171,9 @@ void register_train(py::module_& root) {
       .def_readonly("clips", &tr::PreparedData::clips)
       .def_readonly("train", &tr::PreparedData::train)
       .def_readonly("val", &tr::PreparedData::val)
-      .def_readonly("test", &tr::PreparedData::test);
+      .def_readonly("test", &tr::PreparedData::test)
+      .def_readonly("skipped_files", &tr::PreparedData::skipped_files,
+                    "'file:line: cause' of each file data.on_bad_file: skip left out");
   m.def(
       "load_training_data",
       [](const py::object& cfg) {

@@ -5,7 +5,7 @@ add_executable(aislib_tests ${TEST_SOURCES})
 # In a unity build (the ASan preset) the torch-free tests stay on their own: torch's glog would
 # take Catch2's CHECK and change how Catch2 prints their values.
 set_source_files_properties(cpp/main.cpp cpp/test_bvh.cpp cpp/test_core.cpp cpp/test_curves.cpp
-                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+                            cpp/support_curves.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_link_libraries(aislib_tests PRIVATE aislib::aislib aislib_warnings Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_compile_definitions(aislib_tests PRIVATE
   AISLIB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

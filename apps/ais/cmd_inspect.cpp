@@ -1,10 +1,10 @@
 // ais inspect: what is in a set of clip files.
 #include <fmt/format.h>
 
-#include <chrono>
-#include <iostream>
+#include <cstdio>
 #include <set>
 
+#include "aislib/core/error.h"
 #include "aislib/data/dataset.h"
 #include "commands.h"
 
@@ -41,8 +41,13 @@ void run_inspect(const std::vector<std::string>& paths, const std::string& prefe
   aislib::data::LoadOptions options;
   options.prefer = prefer;
   Totals all;
+  std::vector<aislib::data::BadFile> failed;
+  size_t files = 0;
   for (const auto& path : paths) {
-    const auto clips = aislib::data::load_clips({path}, options);
+    // A file that fails is reported with the others, not in place of them.
+    auto loaded = aislib::data::load_clips_checked({path}, options);
+    const auto& clips = loaded.clips;
+    files += clips.size() + loaded.bad_files.size();
     Totals sub;
     fmt::print("{}\n", path);
     fmt::print("  {:<40} {:>8} {:>6} {:>9} {:>7} {:>12} {:>6} {:>9}\n", "clip", "frames", "fps", "duration",
@@ -64,14 +69,30 @@ void run_inspect(const std::vector<std::string>& paths, const std::string& prefe
       }
     }
     print_totals("  total", sub);
+    for (auto& bad : loaded.bad_files) {
+      fmt::print("  failed: {}\n", bad.message());
+      failed.push_back(std::move(bad));
+    }
   }
   if (paths.size() > 1) print_totals("all", all);
+  std::fflush(stdout);
+  // The exit code is the error class of the first failure (3 for a malformed file).
+  if (failed.size() == 1) std::rethrow_exception(failed.front().error);
+  if (!failed.empty()) {
+    throw aislib::core::Error(
+        failed.front().error_class,
+        fmt::format("{} of {} clip files failed (listed above); the first: {}", failed.size(),
+                    files, failed.front().message()));
+  }
 }
 
 }  // namespace
 
 void register_inspect(CLI::App& app) {
-  auto* cmd = app.add_subcommand("inspect", "Print frames, fps, duration, joints, controllers, D and keyposes per clip");
+  auto* cmd = app.add_subcommand(
+      "inspect",
+      "Print frames, fps, duration, joints, controllers, D and keyposes per clip; files "
+      "that fail are listed and the exit code is the first one's error class");
   auto paths = std::make_shared<std::vector<std::string>>();
   auto prefer = std::make_shared<std::string>("auto");
   cmd->add_option("paths", *paths, "Clip files (*.bvh, *.keys.json), folders (searched recursively) or globs")

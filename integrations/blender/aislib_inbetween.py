@@ -52,8 +52,33 @@ def _is_keypose(point):
     return point.type != "BREAKDOWN"
 
 
-def action_to_curves(action, fps):
-    """The action's animator keys (not BREAKDOWN keys) in aislib's *.keys.json format."""
+def _check_euler_modes(obj, action):
+    """aislib reads rotation_euler curves in Blender's XYZ mode: curves of an object or bone in
+    another rotation mode would be in-betweened as the wrong rotation, so they are refused."""
+    wrong = []
+    for fc in action.fcurves:
+        if fc.data_path == "rotation_euler":
+            owner, name = obj, "the armature object"
+        elif fc.data_path.startswith('pose.bones["') and fc.data_path.endswith('"].rotation_euler'):
+            bone = fc.data_path[len('pose.bones["'):-len('"].rotation_euler')]
+            owner, name = obj.pose.bones.get(bone), "bone " + bone
+        else:
+            continue
+        entry = "%s (%s)" % (name, owner.rotation_mode) if owner is not None else None
+        if entry and owner.rotation_mode != "XYZ" and entry not in wrong:
+            wrong.append(entry)
+    if wrong:
+        raise ValueError("rotation_euler curves are read in XYZ order, but these use another rotation "
+                         "mode: " + ", ".join(wrong))
+
+
+def action_to_curves(action, fps, obj=None):
+    """The action's animator keys (not BREAKDOWN keys) in aislib's *.keys.json format: the bones'
+    curves and the armature object's own (data paths location, rotation_quaternion,
+    rotation_euler, scale), which aislib reads as its object controller. With `obj`, the object
+    the action animates, Euler rotations in an order other than XYZ are refused."""
+    if obj is not None:
+        _check_euler_modes(obj, action)
     start, end = (int(round(f)) for f in action.frame_range)
     curves, frames = [], set()
     for fc in action.fcurves:
@@ -83,10 +108,12 @@ def action_to_curves(action, fps):
 
 
 def inbetween_action(action, checkpoint, fps, keys_only=False, beta_threshold=0.5, locality=False,
-                     build_python=""):
-    """Runs the model on the action and writes the in-betweens back. Returns a summary dict."""
+                     build_python="", obj=None):
+    """Runs the model on the action and writes the in-betweens back. Returns a summary dict.
+    Curves come back on the data paths they were read from: a bone's on the bone, the object
+    controller's (location, rotation_*, scale) on the armature object the action animates."""
     model = _model(checkpoint, build_python)
-    doc = action_to_curves(action, fps)
+    doc = action_to_curves(action, fps, obj)
     previous = list(action.get("aislib_keys", [])) if locality else None
     out = model.inbetween_curves(json.dumps(doc), keys=None, keys_only=keys_only,
                                  beta_threshold=beta_threshold, allow_missing=True,
@@ -145,11 +172,12 @@ class AISLIB_OT_inbetween(bpy.types.Operator):
             return {"CANCELLED"}
         fps = scene.render.fps / scene.render.fps_base
         try:
-            summary = inbetween_action(context.active_object.animation_data.action,
+            obj = context.active_object
+            summary = inbetween_action(obj.animation_data.action,
                                        bpy.path.abspath(scene.aislib_checkpoint), fps,
                                        keys_only=self.keys_only, beta_threshold=self.beta_threshold,
                                        locality=self.locality,
-                                       build_python=bpy.path.abspath(scene.aislib_build_python))
+                                       build_python=bpy.path.abspath(scene.aislib_build_python), obj=obj)
         except Exception as e:  # aislib's errors name the file, frame or controller
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}

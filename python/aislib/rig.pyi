@@ -270,6 +270,7 @@ class Normalizer:
     def to_json(self) -> object:
         ...
 
+OBJECT_CONTROLLER: str
 class PoseSlice:
     """
     Where one continuous attribute lives in p.

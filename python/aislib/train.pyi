@@ -90,6 +90,12 @@ class PreparedData:
     def schema(self) -> aislib.rig.RigSchema:
         ...
     @property
+    def skipped_files(self) -> List[str]:
+        """
+        'file:line: cause' of each file data.on_bad_file: skip left out
+        """
+        ...
+    @property
     def test(self) -> List[int]:
         ...
     @property

@@ -13,6 +13,8 @@
 
 #include "aislib/core/error.h"
 #include "aislib/io/curves.h"
+#include "support_curves.h"
+#include "support_files.h"
 
 using namespace aislib::io;
 namespace fs = std::filesystem;
@@ -511,4 +513,35 @@ TEST_CASE("NaN, Infinity and syntax errors are reported with line and JSON path"
   CHECK_THAT(parse_error_message(replaced(text, R"("fps": 24.0, )", R"("fps": 24.0 )")),
              Catch::StartsWith("bad.json:1: (root): invalid JSON at byte"));
   CHECK_THROWS_AS(read_curves("/nonexistent/x.keys.json"), aislib::core::IoError);
+}
+
+TEST_CASE("ais inspect lists the good files of a folder and each failure, then exits 3",
+          "[curves]") {
+  const auto dir = aislib::testing::temp_dir("aislib_test_curves", "inspect");
+  // Two good actions that animate the armature object, and one malformed file: Python's json
+  // writes NaN, which is not JSON.
+  write_curves(aislib::testing::object_action("Good_A", 30, 0.1, true), dir + "/a.keys.json");
+  write_curves(aislib::testing::object_action("Good_B", 26, 0.7, false), dir + "/c.keys.json");
+  std::string text = format_curves(aislib::testing::object_action("Broken", 30, 0.4, true));
+  const size_t at = text.find("\"value\": ", text.find("pose.bones[\\\"Spine\\\"]")) + 9;
+  const size_t end = text.find_first_of(",\n", at);
+  text.replace(at, end - at, "NaN");
+  const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + at, '\n'));
+  REQUIRE(line > 1);
+  std::ofstream(dir + "/b.keys.json") << text;
+
+  std::string output;
+  const int rc = aislib::testing::run_ais_captured({"--log-level", "off", "inspect", dir}, output);
+  INFO(output);
+  CHECK(rc == 3);  // the parse class
+  CHECK_THAT(output, Catch::Contains("Good_A") && Catch::Contains("Good_B") &&
+                         Catch::Contains("total: 2 clips, 56 frames"));
+  CHECK_THAT(output, Catch::Contains("failed: " + dir + "/b.keys.json:" + std::to_string(line) +
+                                     ": fcurves[") &&
+                         Catch::Contains("expected a finite number, got NaN"));
+  CHECK(output.find("Broken") == std::string::npos);
+  // The good files on their own pass.
+  fs::remove(dir + "/b.keys.json");
+  CHECK(aislib::testing::run_ais_captured({"--log-level", "off", "inspect", dir}, output) == 0);
+  fs::remove_all(dir);
 }

@@ -5,7 +5,9 @@
 #include "aislib/geometry/rotations.h"
 #include "aislib/io/bvh.h"
 #include "aislib/rig/clip.h"
+#include "aislib/rig/curve_paths.h"
 #include "support.h"
+#include "support_curves.h"
 
 using namespace aislib;
 using aislib::testing::data_dir;
@@ -138,4 +140,110 @@ TEST_CASE("Quaternius curves: production keys and one shared rig", "[data]") {
   auto bvh_clips = data::load_clips({data_dir() + "/quaternius/Male_Casual"}, {"bvh"});
   CHECK(bvh_clips.size() == 12);
   CHECK(bvh_clips[0].skeleton.has_value());
+}
+
+namespace {
+/// R = Rz(z) Ry(y) Rx(x), Blender's XYZ Euler mode, written out by hand.
+std::array<std::array<double, 3>, 3> blender_xyz(double x, double y, double z) {
+  const double cx = std::cos(x), sx = std::sin(x), cy = std::cos(y), sy = std::sin(y);
+  const double cz = std::cos(z), sz = std::sin(z);
+  return {{{cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx},
+           {sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx},
+           {-sy, cy * sx, cy * cx}}};
+}
+/// The rotation of the quaternion (w, x, y, z) after normalisation.
+std::array<std::array<double, 3>, 3> quat_matrix(double w, double x, double y, double z) {
+  const double n = std::sqrt(w * w + x * x + y * y + z * z);
+  w /= n, x /= n, y /= n, z /= n;
+  return {{{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
+           {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
+           {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}}};
+}
+double matrix_error(const torch::Tensor& sixd, const std::array<std::array<double, 3>, 3>& m) {
+  auto r = geometry::sixd_to_matrix(sixd.to(torch::kDouble));
+  double worst = 0;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) worst = std::max(worst, std::abs(r[i][j].item<double>() - m[i][j]));
+  }
+  return worst;
+}
+}  // namespace
+
+TEST_CASE("object-level curves are the rig's object controller, the root", "[data][curves]") {
+  CHECK(std::string(rig::kObjectController) == "\"object\"");
+  CHECK(rig::curve_data_path(rig::kObjectController, "location") == "location");
+  CHECK(rig::curve_data_path(rig::kObjectController, "flip", true) == "[\"flip\"]");
+  CHECK(rig::curve_data_path("Hips", "location") == "pose.bones[\"Hips\"].location");
+  CHECK(rig::curve_data_path("Hips", "flip", true) == "pose.bones[\"Hips\"][\"flip\"]");
+  for (bool euler : {true, false}) {
+    INFO("object rotation " << (euler ? "rotation_euler" : "rotation_quaternion"));
+    auto curves = testing::object_action("Act", 30, 0.4, euler);
+    curves.curves.push_back(curves.curves.back());
+    curves.curves.back().data_path = "[\"flip\"]";  // a custom property of the object
+    curves.curves.back().array_index = 0;
+    const auto clip = rig::clip_from_curves(curves);
+    const auto& schema = clip.schema;
+    const int object = schema.find_controller(rig::kObjectController);
+    REQUIRE(object >= 0);
+    CHECK(schema.controllers().size() == 3);  // the object, Hips, Spine
+    CHECK(clip.root_controller == object);    // its location places the whole rig
+    const auto& attrs = schema.controllers()[object].attributes;
+    REQUIRE(attrs.size() == 4);
+    CHECK((attrs[0].name == "translate" && attrs[0].kind == rig::AttributeKind::kTranslation));
+    CHECK((attrs[1].name == "rotate" && attrs[1].kind == rig::AttributeKind::kRotation));
+    CHECK((attrs[2].name == "scale" && attrs[2].kind == rig::AttributeKind::kScale));
+    CHECK((attrs[3].name == "flip" && attrs[3].kind == rig::AttributeKind::kScalar));
+    auto value = [&](const std::string& path, int index, int f) {
+      const auto* c = io::find_curve(curves, path, index);
+      REQUIRE(c != nullptr);
+      return c->evaluate(f);
+    };
+    const auto pose = clip.pose.to(torch::kDouble);
+    const auto& t = schema.slice(rig::kObjectController, "translate");
+    const auto& r = schema.slice(rig::kObjectController, "rotate");
+    const auto& s = schema.slice(rig::kObjectController, "scale");
+    const auto& flip = schema.slice(rig::kObjectController, "flip");
+    const auto& hips = schema.slice("Hips", "translate");
+    double worst = 0, worst_rotation = 0;
+    for (int f = 0; f < 30; ++f) {
+      for (int i = 0; i < 3; ++i) {
+        worst = std::max(worst,
+                         std::abs(pose[f][t.offset + i].item<double>() - value("location", i, f)));
+        worst =
+            std::max(worst, std::abs(pose[f][s.offset + i].item<double>() - value("scale", i, f)));
+        worst = std::max(worst, std::abs(pose[f][hips.offset + i].item<double>() -
+                                         value("pose.bones[\"Hips\"].location", i, f)));
+      }
+      worst = std::max(worst,
+                       std::abs(pose[f][flip.offset].item<double>() - value("[\"flip\"]", 0, f)));
+      const auto m =
+          euler
+              ? blender_xyz(value("rotation_euler", 0, f), value("rotation_euler", 1, f),
+                            value("rotation_euler", 2, f))
+              : quat_matrix(value("rotation_quaternion", 0, f), value("rotation_quaternion", 1, f),
+                            value("rotation_quaternion", 2, f), value("rotation_quaternion", 3, f));
+      worst_rotation =
+          std::max(worst_rotation, matrix_error(clip.pose[f].narrow(0, r.offset, 6), m));
+    }
+    CHECK(worst < 1e-6);           // float32 pose
+    CHECK(worst_rotation < 1e-6);  // the object's rotation is Blender's
+  }
+  // Blender applies one rotation of the two, by a rotation mode the file does not carry.
+  auto both = testing::object_action("Both", 30, 0.4, true);
+  auto quaternion = testing::object_action("Both", 30, 0.4, false);
+  for (const auto& c : quaternion.curves) {
+    if (c.data_path == "rotation_quaternion") both.curves.push_back(c);
+  }
+  CHECK_THROWS_WITH(rig::clip_from_curves(both),
+                    "Both.keys.json: controller '\"object\"' has both rotation_quaternion and "
+                    "rotation_euler curves; keep the ones of its rotation mode");
+  // A bone cannot take the object controller's name: a quote in a bone name is escaped in the
+  // data path, which the reader refuses. Other object properties are refused too.
+  for (const std::string path : {"pose.bones[\"\\\"object\\\"\"].location", "delta_location"}) {
+    auto odd = testing::object_action("Odd", 30, 0.4, true);
+    odd.curves.front().data_path = path;
+    CHECK_THROWS_WITH(
+        rig::clip_from_curves(odd),
+        Catch::StartsWith("Odd.keys.json: unsupported curve data_path '" + path + "'"));
+  }
 }

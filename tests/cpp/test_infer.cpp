@@ -13,7 +13,9 @@
 #include "aislib/infer/plot.h"
 #include "aislib/io/maya_anim.h"
 #include "aislib/models/builder.h"
+#include "aislib/rig/curve_paths.h"
 #include "support.h"
+#include "support_curves.h"
 
 using namespace aislib;
 namespace fs = std::filesystem;
@@ -259,4 +261,70 @@ TEST_CASE("the curve plot of ais run is written through plot.py", "[infer]") {
   CHECK(data["dims"].size() == 2);
   CHECK(data["keys"] == nlohmann::json({0, 15, 39}));
   CHECK(data["dims"][0]["beta"].size() == 40);
+}
+
+TEST_CASE("object-level curves survive reading, in-betweening and writing back",
+          "[infer][curves]") {
+  const auto dir = testing::temp_dir("aislib_test_infer", "object");
+  for (bool euler : {true, false}) {
+    INFO("object rotation " << (euler ? "rotation_euler" : "rotation_quaternion"));
+    const std::string input = dir + (euler ? "/euler.keys.json" : "/quaternion.keys.json");
+    io::write_curves(testing::object_action("Walk", 32, 0.3, euler), input);
+    const auto curves = io::read_curves(input);
+    const auto clip = rig::clip_from_curves(curves);
+    const int object = clip.schema.find_controller(rig::kObjectController);
+    REQUIRE(object >= 0);
+    const auto ckpt = tiny_checkpoint(clip, euler ? "object_euler" : "object_quaternion");
+    infer::Inbetweener model(ckpt);
+    const auto& keys = clip.production_keys;
+    REQUIRE(keys == std::vector<int64_t>{0, 6, 13, 21, 31});
+    const auto result = model.infer(clip, keys);
+
+    // Through `ais infer`: the .keys.json writer puts the object's curves on the object.
+    const std::string output = dir + "/out.keys.json";
+    REQUIRE(testing::run_ais({"--log-level", "off", "infer", "--model", ckpt, "--input", input,
+                              "--out", output}) == 0);
+    const auto out = io::read_curves(output);
+    const std::vector<std::string> object_paths = {
+        "location", euler ? "rotation_euler" : "rotation_quaternion", "scale"};
+    for (const auto& c : out.curves) {
+      CHECK(c.data_path.find(rig::kObjectController) == std::string::npos);
+      CHECK(c.keys.size() == 32u);  // dense: a key on every frame
+    }
+    for (const auto& path : object_paths) {
+      const int width = path == "rotation_quaternion" ? 4 : 3;
+      CHECK(io::find_curve(out, path, width) == nullptr);
+      for (int i = 0; i < width; ++i) {
+        const auto* written = io::find_curve(out, path, i);
+        const auto* source = io::find_curve(curves, path, i);
+        REQUIRE(written != nullptr);
+        CHECK(written->group == std::optional<std::string>("Object Transforms"));
+        // Keyposes keep the input's values.
+        for (int64_t k : keys) {
+          CHECK(std::abs(written->evaluate(static_cast<double>(k)) -
+                         source->evaluate(static_cast<double>(k))) < 1e-6);
+        }
+      }
+    }
+    CHECK(io::find_curve(out, euler ? "rotation_quaternion" : "rotation_euler", 0) == nullptr);
+    // Read back, the object's transform is the in-betweened one on every frame.
+    const auto back = rig::clip_from_curves(out, &clip.schema);
+    double worst = 0;
+    for (const auto& attr : clip.schema.controllers()[object].attributes) {
+      const auto& s = clip.schema.slice(rig::kObjectController, attr.name);
+      worst = std::max(worst, (back.pose.narrow(1, s.offset, s.width) -
+                               result.clip.pose.narrow(1, s.offset, s.width))
+                                  .abs()
+                                  .max()
+                                  .item<double>());
+    }
+    CHECK(worst < 1e-6);
+    // The in-betweens moved off the keyposes' values (the object is animated, not held).
+    const auto& t = clip.schema.slice(rig::kObjectController, "translate");
+    CHECK((result.clip.pose[3].narrow(0, t.offset, 3) - result.clip.pose[0].narrow(0, t.offset, 3))
+              .abs()
+              .max()
+              .item<float>() > 1e-3f);
+  }
+  fs::remove_all(dir);
 }

@@ -7,11 +7,13 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "aislib/config/reader.h"
 #include "aislib/core/error.h"
 #include "aislib/data/dataset.h"
+#include "aislib/io/curves.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/train/config.h"
 #include "aislib/train/experiment.h"
@@ -19,6 +21,7 @@
 #include "aislib/train/pipeline.h"
 #include "aislib/train/trainer.h"
 #include "support.h"
+#include "support_curves.h"
 
 namespace fs = std::filesystem;
 using namespace aislib;
@@ -82,6 +85,71 @@ TEST_CASE("a config with three mistakes reports all three with paths and suggest
   // The CLI exits non-zero (the config class) without starting work.
   CHECK(run_ais({"train", "--config", path, "--run-dir", dir + "/run", "--quiet"}) == 4);
   CHECK(!fs::exists(dir + "/run"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE(
+    "data.on_bad_file: error stops at a malformed clip file, skip leaves it out and counts it",
+    "[train][curves]") {
+  const auto dir = train_temp_dir("bad_file");
+  fs::create_directories(dir + "/clips");
+  io::write_curves(testing::object_action("Act_A", 40, 0.2, true), dir + "/clips/a.keys.json");
+  io::write_curves(testing::object_action("Act_C", 36, 0.9, false), dir + "/clips/c.keys.json");
+  const std::string text = io::format_curves(testing::object_action("Act_B", 40, 0.5, true));
+  const std::string bad = dir + "/clips/b.keys.json";
+  write(bad, text.substr(0, text.size() / 2));  // cut short, as by a full disk
+  const auto cfg = write(
+      dir + "/run.yaml",
+      "name: bad_file\n"
+      "data:\n  source: files\n  paths: [" +
+          dir +
+          "/clips]\n"
+          "  window: 16\n  eval_window: 16\n  eval_stride: 16\n  test_fraction: 0.0\n"
+          "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 8}}\n"
+          "  head: {name: ais, mlp: {depth: 2, width: 8}}\n"
+          "schedule: {name: random, ratio: 0.8}\n"
+          "train: {steps: 2, batch_size: 2, val_every: 2, log_every: 1, threads: 1, workers: 1}\n");
+
+  // The key is validated like every other.
+  try {
+    train::load_run_config(cfg, {"data.on_bad_file=skp"});
+    FAIL("no error");
+  } catch (const config::ConfigError& e) {
+    CHECK_THAT(std::string(e.what()), Catch::Contains("data.on_bad_file") &&
+                                          Catch::Contains("did you mean 'skip'") &&
+                                          Catch::Contains("error, skip"));
+  }
+  // Default, error: the file's own parse error, and no run is started.
+  const auto strict = train::load_run_config(cfg);
+  CHECK(strict.data.on_bad_file == "error");
+  try {
+    train::load_training_data(strict);
+    FAIL("no error");
+  } catch (const core::ParseError& e) {
+    CHECK(e.file() == bad);
+    CHECK(e.line() > 1);
+  }
+  CHECK(run_ais({"--log-level", "off", "train", "--config", cfg, "--run-dir", dir + "/strict",
+                 "--quiet"}) == 3);
+  CHECK(!fs::exists(dir + "/strict/meta.json"));
+
+  // skip: the two good clips train; the bad one is logged and listed in meta.json.
+  const auto lenient = train::load_run_config(cfg, {"data.on_bad_file=skip"});
+  CHECK(train::to_json(lenient)["data"]["on_bad_file"] == "skip");
+  const auto prepared = train::load_training_data(lenient);
+  CHECK(prepared.clips.size() == 2);
+  REQUIRE(prepared.skipped_files.size() == 1);
+  CHECK_THAT(prepared.skipped_files[0],
+             Catch::StartsWith(bad + ":") && Catch::Contains("invalid JSON"));
+  std::string output;
+  REQUIRE(
+      testing::run_ais_captured({"--log-level", "warn", "train", "--config", cfg,
+                                 "data.on_bad_file=skip", "--run-dir", dir + "/lenient", "--quiet"},
+                                output) == 0);
+  CHECK_THAT(output, Catch::Contains("skipping " + prepared.skipped_files[0]));
+  const auto meta = nlohmann::json::parse(file_bytes(dir + "/lenient/meta.json"));
+  CHECK(meta["skipped_files"] == 1);
+  CHECK(meta["skipped"] == nlohmann::json::array({prepared.skipped_files[0]}));
   fs::remove_all(dir);
 }
 

@@ -76,6 +76,7 @@ def test_stubs_are_up_to_date_and_parse():
     for area in aislib._AREAS:
         tree = ast.parse(stubs[f"{area}.pyi"])
         names = {n.name for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+        names |= {n.target.id for n in tree.body if isinstance(n, ast.AnnAssign)}  # constants
         public = {n for n in dir(getattr(aislib, area)) if not n.startswith("_")}
         assert public <= names, (area, sorted(public - names))
     assert "torch.Tensor" in stubs["models.pyi"] and "at::Tensor" not in stubs["models.pyi"]

@@ -1,6 +1,8 @@
 """Real Blender (the Debian package, headless): the aislib add-on on an action of the Quaternius
-.blend, and a BVH written by `ais infer` read by Blender's own BVH importer."""
+.blend and on an action that animates the armature object itself, and a BVH written by `ais infer`
+read by Blender's own BVH importer."""
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -8,7 +10,8 @@ import subprocess
 import pytest
 import torch
 
-from infer_support import BUILD_PYTHON, ROOT, WORK, ais, cut_bvh, data, lafan1_checkpoint, quaternius_checkpoint
+from infer_support import (BUILD_PYTHON, ROOT, WORK, ais, cut_bvh, data, lafan1_checkpoint, quaternius_checkpoint,
+                           tiny_checkpoint)
 
 BLENDER = shutil.which("blender") or "/usr/bin/blender"
 
@@ -73,3 +76,87 @@ def test_blender_bvh_importer_matches_aislib_fk():
     assert imported.shape == positions.shape
     err = (imported - positions).abs().max().item()
     assert err < 1e-3, err
+
+
+def object_action(name, frames, phase):
+    """A .keys.json document that animates the armature object (location, rotation_euler, scale)
+    and two bones (Hips location + rotation_quaternion, Spine rotation_quaternion), BEZIER keys
+    with flat handles at five frames."""
+    keys = [0, 6, 13, 21, frames - 1]
+    curves = []
+
+    def add(path, index, group, value):
+        kf = []
+        for k, f in enumerate(keys):
+            left = (f - keys[k - 1]) / 3 if k > 0 else 1.0
+            right = (keys[k + 1] - f) / 3 if k + 1 < len(keys) else 1.0
+            v = value(f)
+            kf.append({"frame": float(f), "value": v, "interpolation": "BEZIER",
+                       "handle_left": [f - left, v], "handle_right": [f + right, v]})
+        curves.append({"data_path": path, "array_index": index, "group": group, "extrapolation": "CONSTANT",
+                       "keyframes": kf})
+
+    for i in range(3):
+        add("location", i, "Object Transforms", lambda f, i=i: (i + 1) * math.sin(phase + 0.15 * f + i) + 0.05 * f)
+    for i in range(3):
+        add("rotation_euler", i, "Object Transforms", lambda f, i=i: 0.6 * math.sin(phase + 0.1 * f + 2 * i))
+    for i in range(3):
+        add("scale", i, "Object Transforms", lambda f, i=i: 1 + 0.2 * math.sin(phase + 0.2 * f + i))
+    for i in range(3):
+        add('pose.bones["Hips"].location', i, "Hips", lambda f, i=i: 0.1 * math.cos(phase + 0.3 * f + i))
+    for bone, speed in (("Hips", 0.2), ("Spine", 0.3)):
+        for i in range(4):
+            def q(f, i=i, speed=speed):
+                a = 0.5 * math.sin(phase + speed * f)
+                return [math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)][i]
+            add('pose.bones["%s"].rotation_quaternion' % bone, i, bone, q)
+    return {"action": name, "fps": 24.0, "frame_range": [0, frames - 1],
+            "key_frames_union": [float(f) for f in keys], "fcurves": curves}
+
+
+def test_addon_applies_object_curves_to_the_armature_object():
+    folder = os.path.join(WORK, "object_clips")
+    os.makedirs(folder, exist_ok=True)
+    for n, phase in enumerate((0.3, 1.1, 2.0)):
+        with open(os.path.join(folder, "Act_%d.keys.json" % n), "w") as f:
+            json.dump(object_action("Act_%d" % n, 32, phase), f, indent=1)
+    ckpt = tiny_checkpoint("object_curves", [folder], window=16, steps=20)
+    source = os.path.join(folder, "Act_0.keys.json")
+    out = os.path.join(WORK, "object_curves.json")
+    script = os.path.join(ROOT, "tests", "blender", "object_curves_test.py")
+    r = run_blender(["--python", script, "--", ckpt, BUILD_PYTHON, source, out], out)
+    assert r["result"] == ["FINISHED"]
+    doc = json.load(open(source))
+    # The add-on's exporter emits the object's own curves, keys as keyed (Blender stores floats).
+    exported = {(c["data_path"], c["array_index"]): c for c in r["exported"]["fcurves"]}
+    for c in doc["fcurves"]:
+        e = exported[(c["data_path"], c["array_index"])]
+        assert [k["frame"] for k in e["keyframes"]] == [k["frame"] for k in c["keyframes"]]
+        for a, b in zip(e["keyframes"], c["keyframes"]):
+            assert abs(a["value"] - b["value"]) < 1e-6, c["data_path"]
+    assert {p for p, _ in exported if not p.startswith("pose.bones")} == {"location", "rotation_euler", "scale"}
+    # What aislib itself predicts for that document.
+    import aislib
+    expected = json.loads(aislib._aislib.infer.Inbetweener(ckpt).inbetween_curves(
+        json.dumps(r["exported"]), keys_only=False)["curves"])
+    assert not any(aislib.rig.OBJECT_CONTROLLER in c["data_path"] for c in expected["fcurves"])
+    keyposes = {int(k) for k in doc["key_frames_union"]}
+    frames = r["frames"]
+    # No curve was added (none on a bone named after the object controller): the object's own.
+    assert set(r["curves"]) == {f"{p}[{i}]" for p, i in exported}
+    for c in expected["fcurves"]:
+        path, i = c["data_path"], c["array_index"]
+        written = r["curves"][f"{path}[{i}]"]
+        # A key on every frame; the animator's keys stay keys, the rest are breakdowns.
+        assert [int(round(k[0])) for k in written] == list(range(32)), path
+        assert all((k[2] == "KEYFRAME") == (int(round(k[0])) in keyposes) for k in written), path
+        bone = path.split('"')[1] if path.startswith("pose.bones") else None
+        prop = path.rsplit(".", 1)[-1]
+        for key in c["keyframes"]:
+            f = int(round(key["frame"]))
+            owner = frames[f]["object"] if bone is None else frames[f]["bones"][bone]
+            assert abs(owner[prop][i] - key["value"]) < 1e-5, (path, i, f)
+    # The object itself moves: it is the object that carries the location curves, not a bone.
+    xs = [f["object"]["location"][0] for f in frames]
+    assert max(xs) - min(xs) > 0.5
+    assert "the armature object (ZXY)" in r["zxy"]

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <set>
 #include <variant>
 
@@ -118,36 +119,101 @@ rig::Clip load_clip(const std::string& path) {
   return rig::clip_from_bvh(io::read_bvh(path), path);
 }
 
-std::vector<rig::Clip> load_clips(const std::vector<std::string>& paths,
-                                  const LoadOptions& options) {
+namespace {
+
+std::string without_prefix(const std::string& s, const std::string& prefix) {
+  return s.compare(0, prefix.size(), prefix) == 0 ? s.substr(prefix.size()) : s;
+}
+
+BadFile bad_file(const std::string& file, std::exception_ptr error) {
+  BadFile b;
+  b.file = file;
+  b.error = error;
+  try {
+    std::rethrow_exception(error);
+  } catch (const core::ParseError& e) {
+    b.line = e.line();
+    b.error_class = e.error_class();
+    b.cause = without_prefix(e.what(), e.file() + ":" + std::to_string(e.line()) + ": ");
+  } catch (const core::Error& e) {
+    b.error_class = e.error_class();
+    b.cause = without_prefix(e.what(), file + ": ");
+  } catch (const std::exception& e) {
+    b.cause = e.what();
+  }
+  return b;
+}
+
+}  // namespace
+
+std::string BadFile::message() const {
+  return file + (line > 0 ? ":" + std::to_string(line) : "") + ": " + cause;
+}
+
+LoadedClips load_clips_checked(const std::vector<std::string>& paths, const LoadOptions& options) {
   const auto files = find_clip_files(paths, options);
-  std::vector<std::variant<io::BvhClip, io::CurveClip>> raw(files.size());
-  core::parallel_for(files.size(), options.num_threads, [&](size_t i) {
+  const size_t n = files.size();
+  std::vector<std::variant<std::monostate, io::BvhClip, io::CurveClip>> raw(n);
+  std::vector<std::exception_ptr> errors(n);
+  std::vector<rig::Clip> clips(n);
+  // Each file's failure stays its own: the other files go on.
+  auto each = [&](const std::function<void(size_t)>& fn) {
+    core::parallel_for(n, options.num_threads, [&](size_t i) {
+      if (errors[i]) return;
+      try {
+        fn(i);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    });
+  };
+  each([&](size_t i) {
     if (is_curves_file(files[i])) {
       raw[i] = io::read_curves(files[i]);
     } else {
       raw[i] = io::read_bvh(files[i]);
     }
   });
+  // BVH clips are complete; curve clips first on their own rig, which checks them.
+  each([&](size_t i) {
+    if (auto* b = std::get_if<io::BvhClip>(&raw[i])) clips[i] = rig::clip_from_bvh(*b, files[i]);
+    if (auto* c = std::get_if<io::CurveClip>(&raw[i])) clips[i] = rig::clip_from_curves(*c);
+  });
   // Curve clips of one load share a rig: lay them all out on the union of their controllers.
   std::vector<rig::RigSchema> curve_schemas;
-  std::vector<rig::Clip> clips(files.size());
-  core::parallel_for(files.size(), options.num_threads, [&](size_t i) {
-    if (auto* b = std::get_if<io::BvhClip>(&raw[i])) clips[i] = rig::clip_from_bvh(*b, files[i]);
-  });
-  for (size_t i = 0; i < files.size(); ++i) {
-    if (auto* c = std::get_if<io::CurveClip>(&raw[i]))
-      curve_schemas.push_back(rig::clip_from_curves(*c).schema);
+  for (size_t i = 0; i < n; ++i) {
+    if (!errors[i] && std::holds_alternative<io::CurveClip>(raw[i]))
+      curve_schemas.push_back(clips[i].schema);
   }
   if (!curve_schemas.empty()) {
     const auto schema = rig::union_schema(curve_schemas);
-    core::parallel_for(files.size(), options.num_threads, [&](size_t i) {
-      if (auto* c = std::get_if<io::CurveClip>(&raw[i]))
-        clips[i] = rig::clip_from_curves(*c, &schema);
+    each([&](size_t i) {
+      auto* c = std::get_if<io::CurveClip>(&raw[i]);
+      if (c && !(clips[i].schema == schema)) clips[i] = rig::clip_from_curves(*c, &schema);
     });
   }
-  core::log_debug("loaded {} clips from {} path(s)", clips.size(), paths.size());
-  return clips;
+  LoadedClips out;
+  for (size_t i = 0; i < n; ++i) {
+    if (errors[i]) {
+      out.bad_files.push_back(bad_file(files[i], errors[i]));
+    } else {
+      out.clips.push_back(std::move(clips[i]));
+    }
+  }
+  core::log_debug("loaded {} clips from {} path(s), {} file(s) failed", out.clips.size(),
+                  paths.size(), out.bad_files.size());
+  return out;
+}
+
+std::vector<rig::Clip> load_clips(const std::vector<std::string>& paths, const LoadOptions& options,
+                                  std::vector<BadFile>* skipped) {
+  auto loaded = load_clips_checked(paths, options);
+  for (auto& bad : loaded.bad_files) {
+    if (!options.skip_bad_files) std::rethrow_exception(bad.error);
+    core::log_warn("skipping {}", bad.message());
+    if (skipped) skipped->push_back(std::move(bad));
+  }
+  return std::move(loaded.clips);
 }
 
 std::vector<Window> make_windows(const std::vector<rig::Clip>& clips, int64_t length,

@@ -8,6 +8,7 @@
 
 #include "aislib/core/error.h"
 #include "aislib/geometry/rotations.h"
+#include "aislib/rig/curve_paths.h"
 
 namespace aislib::infer {
 namespace {
@@ -156,11 +157,13 @@ io::CurveClip result_to_curves(const InferResult& result, const io::CurveClip* i
   std::set<int64_t> keys(result.keys.begin(), result.keys.end());
   auto pose = clip.pose.to(torch::kDouble);
 
-  auto bone_path = [](const std::string& bone, const std::string& prop) {
-    return "pose.bones[\"" + bone + "\"]." + prop;
-  };
-  auto custom_path = [](const std::string& bone, const std::string& prop) {
-    return "pose.bones[\"" + bone + "\"][\"" + prop + "\"]";
+  // Bones' curves are pose.bones["NAME"].PROP, the armature object's own are PROP.
+  using rig::curve_data_path;
+  auto input_has = [&](const std::string& path) {
+    for (int index = 0; input && index < 4; ++index) {
+      if (io::find_curve(*input, path, index)) return true;
+    }
+    return false;
   };
   auto add_curve = [&](const std::string& path, int index, std::vector<double> values,
                        bool stepped) {
@@ -195,24 +198,24 @@ io::CurveClip result_to_curves(const InferResult& result, const io::CurveClip* i
     if (s.kind == rig::AttributeKind::kTranslation || s.kind == rig::AttributeKind::kScale) {
       const std::string prop = s.kind == rig::AttributeKind::kTranslation ? "location" : "scale";
       for (int k = 0; k < 3; ++k)
-        add_curve(bone_path(ctrl.name, prop), k, column(block.select(1, k)), false);
+        add_curve(curve_data_path(ctrl.name, prop), k, column(block.select(1, k)), false);
     } else if (s.kind == rig::AttributeKind::kScalar) {
-      add_curve(custom_path(ctrl.name, attr.name), 0, column(block.select(1, 0)), false);
+      add_curve(curve_data_path(ctrl.name, attr.name, true), 0, column(block.select(1, 0)), false);
     } else {
-      const bool euler = input && io::find_curve(*input, bone_path(ctrl.name, "rotation_euler"), 0);
+      const bool euler = input_has(curve_data_path(ctrl.name, "rotation_euler"));
       if (euler) {
         // Blender XYZ: R = Rz(z) Ry(y) Rx(x), our "ZYX" on (z, y, x); radians.
         auto track = euler_track(block, geometry::EulerOrder::kZYX);
         for (int k = 0; k < 3; ++k) {
           std::vector<double> v(N);
           for (int64_t t = 0; t < N; ++t) v[t] = track[t][2 - k] * (kPi / 180.0);
-          add_curve(bone_path(ctrl.name, "rotation_euler"), k, v, false);
+          add_curve(curve_data_path(ctrl.name, "rotation_euler"), k, v, false);
         }
       } else {
         auto q = geometry::quat_fix_sign_continuity(geometry::sixd_to_quat(block), 0);
         // The keyposes' own quaternion signs come from the input; follow them.
-        const std::string path = bone_path(ctrl.name, "rotation_quaternion");
-        if (input && io::find_curve(*input, path, 0)) {
+        const std::string path = curve_data_path(ctrl.name, "rotation_quaternion");
+        if (input_has(path)) {
           auto acc = q.accessor<double, 2>();
           std::vector<double> ref(4);
           for (int64_t t = 0; t < N; ++t) {
@@ -247,7 +250,7 @@ io::CurveClip result_to_curves(const InferResult& result, const io::CurveClip* i
     std::vector<double> v(N);
     auto col = clip.discrete.select(1, d.index).contiguous();
     for (int64_t t = 0; t < N; ++t) v[t] = static_cast<double>(col[t].item<int64_t>());
-    add_curve(custom_path(ctrl.name, ctrl.attributes[d.attribute].name), 0, v, true);
+    add_curve(curve_data_path(ctrl.name, ctrl.attributes[d.attribute].name, true), 0, v, true);
   }
   out.key_frames = io::curve_key_frames(out.curves, out.frame_start);
   return out;

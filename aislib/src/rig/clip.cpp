@@ -13,6 +13,7 @@
 
 #include "aislib/core/error.h"
 #include "aislib/geometry/kinematics.h"
+#include "aislib/rig/curve_paths.h"
 
 namespace aislib::rig {
 namespace {
@@ -239,20 +240,30 @@ torch::Tensor joint_positions(const Clip& clip) {
 namespace {
 
 struct CurveTarget {
-  std::string bone;
-  std::string property;  // location | rotation_quaternion | rotation_euler | scale | custom name
+  std::string controller;  // the bone, or kObjectController
+  std::string property;    // location | rotation_quaternion | rotation_euler | scale | custom name
   bool custom = false;
 };
 
-CurveTarget parse_data_path(const std::string& path) {
+bool is_transform_property(const std::string& p) {
+  return p == "location" || p == "rotation_quaternion" || p == "rotation_euler" || p == "scale";
+}
+
+CurveTarget parse_data_path(const std::string& path, const std::string& source) {
   static const std::regex bone_re(R"re(^pose\.bones\["([^"]+)"\]\.(\w+)$)re");
   static const std::regex custom_re(R"re(^pose\.bones\["([^"]+)"\]\["([^"]+)"\]$)re");
+  static const std::regex object_custom_re(R"re(^\["([^"]+)"\]$)re");
   std::smatch m;
   if (std::regex_match(path, m, bone_re)) return {m[1], m[2], false};
   if (std::regex_match(path, m, custom_re)) return {m[1], m[2], true};
-  throw core::DataError("unsupported curve data_path '" + path +
-                        "' (expected pose.bones[\"NAME\"].location|rotation_quaternion|"
-                        "rotation_euler|scale or pose.bones[\"NAME\"][\"PROP\"])");
+  // The armature object itself.
+  if (is_transform_property(path)) return {kObjectController, path, false};
+  if (std::regex_match(path, m, object_custom_re)) return {kObjectController, m[1], true};
+  throw core::DataError(
+      source + ": unsupported curve data_path '" + path +
+      "' (expected location|rotation_quaternion|rotation_euler|scale or "
+      "[\"PROP\"] on the armature object, pose.bones[\"NAME\"].location|"
+      "rotation_quaternion|rotation_euler|scale or pose.bones[\"NAME\"][\"PROP\"])");
 }
 
 /// The attribute a curve property maps to.
@@ -261,7 +272,8 @@ Attribute attribute_for(const CurveTarget& t) {
   if (t.property == "location") return {"translate", AttributeKind::kTranslation};
   if (t.property == "rotation_quaternion" || t.property == "rotation_euler") return {"rotate", AttributeKind::kRotation};
   if (t.property == "scale") return {"scale", AttributeKind::kScale};
-  throw core::DataError("unsupported curve property '" + t.property + "' on bone '" + t.bone + "'");
+  throw core::DataError("unsupported curve property '" + t.property + "' on bone '" + t.controller +
+                        "'");
 }
 
 int attribute_rank(AttributeKind k) {
@@ -276,9 +288,9 @@ int attribute_rank(AttributeKind k) {
 RigSchema schema_from_curves(const io::CurveClip& curves) {
   std::map<std::string, std::vector<Attribute>> bones;
   for (const auto& c : curves.curves) {
-    const auto target = parse_data_path(c.data_path);
+    const auto target = parse_data_path(c.data_path, curves.source);
     auto attr = attribute_for(target);
-    auto& attrs = bones[target.bone];
+    auto& attrs = bones[target.controller];
     if (std::none_of(attrs.begin(), attrs.end(), [&](const Attribute& a) { return a.name == attr.name; })) {
       attrs.push_back(attr);
     }
@@ -351,7 +363,7 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
   std::map<std::string, int> discrete_index;
   for (const auto& d : clip.schema.discrete_slots()) {
     const auto& ctrl = clip.schema.controllers()[d.controller];
-    discrete_index["pose.bones[\"" + ctrl.name + "\"][\"" + ctrl.attributes[d.attribute].name + "\"]"] = d.index;
+    discrete_index[curve_data_path(ctrl.name, ctrl.attributes[d.attribute].name, true)] = d.index;
   }
   clip.discrete = torch::zeros({N, clip.schema.discrete_dim()}, torch::kLong);
   auto discrete = clip.discrete.accessor<int64_t, 2>();
@@ -362,14 +374,14 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
       }
       continue;
     }
-    const auto t = parse_data_path(c.data_path);
+    const auto t = parse_data_path(c.data_path, curves.source);
     const auto attr = attribute_for(t);
-    const int ci = clip.schema.find_controller(t.bone);
+    const int ci = clip.schema.find_controller(t.controller);
     if (ci < 0) {
-      throw core::DataError(curves.source + ": curve '" + c.data_path + "' animates controller '" + t.bone +
-                            "' which the rig schema does not have");
+      throw core::DataError(curves.source + ": curve '" + c.data_path + "' animates controller '" +
+                            t.controller + "' which the rig schema does not have");
     }
-    const auto& s = clip.schema.slice(t.bone, attr.name);
+    const auto& s = clip.schema.slice(t.controller, attr.name);
     std::vector<double> values(N);
     for (int64_t f = 0; f < N; ++f) values[f] = c.evaluate(static_cast<double>(curves.frame_start + f));
     if (attr.kind == AttributeKind::kRotation) {
@@ -380,6 +392,13 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
         if (!euler) {
           for (int64_t f = 0; f < N; ++f) q[f * 4] = 1.0;
         }
+      }
+      // Blender reads one of the two, by the rotation mode the file does not carry.
+      if (auto known = rotation_is_euler.find(s.offset);
+          known != rotation_is_euler.end() && known->second != euler) {
+        throw core::DataError(curves.source + ": controller '" + t.controller +
+                              "' has both rotation_quaternion and rotation_euler curves; keep the "
+                              "ones of its rotation mode");
       }
       rotation_is_euler[s.offset] = euler;
       const int width = euler ? 3 : 4;
@@ -418,21 +437,7 @@ Clip clip_from_curves(const io::CurveClip& curves, const RigSchema* target) {
   check_finite(pose, curves.source);
   clip.pose = pose.to(torch::kFloat);
   for (int f : curves.key_frames) clip.production_keys.push_back(f);
-  // The root: a controller named "root" (any case) with a translation, else the first one with
-  // a translation (controllers are sorted by name, so a rig without "Root" gets an arbitrary one).
-  for (int c = 0; c < static_cast<int>(clip.schema.controllers().size()); ++c) {
-    const auto& ctrl = clip.schema.controllers()[c];
-    const bool translates = std::any_of(ctrl.attributes.begin(), ctrl.attributes.end(),
-                                        [](const Attribute& a) { return a.kind == AttributeKind::kTranslation; });
-    if (!translates) continue;
-    std::string lower = ctrl.name;
-    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char ch) { return std::tolower(ch); });
-    if (lower == "root") {
-      clip.root_controller = c;
-      break;
-    }
-    if (clip.root_controller < 0) clip.root_controller = c;
-  }
+  clip.root_controller = default_root_controller(clip.schema);
   return clip;
 }
 

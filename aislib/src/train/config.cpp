@@ -23,6 +23,7 @@ DataConfig read_data(Section s) {
   c.source = s.choice("source", c.source, {"generated", "files"}, "data source");
   c.paths = s.strings("paths", {});
   c.prefer = s.choice("prefer", c.prefer, {"auto", "bvh", "curves"}, "file preference");
+  c.on_bad_file = s.choice("on_bad_file", c.on_bad_file, {"error", "skip"}, "bad-file policy");
   Section g = s.section("generator");
   c.hours = g.number("hours", c.hours, Bounds<double>{0.0, 1000.0, false});
   if (g.has("hours") && c.hours <= 0) g.report("hours", "must be > 0");
@@ -206,6 +207,7 @@ nlohmann::json to_json(const RunConfig& c) {
   nlohmann::json data = {{"source", c.data.source},
                          {"paths", c.data.paths},
                          {"prefer", c.data.prefer},
+                         {"on_bad_file", c.data.on_bad_file},
                          {"generator",
                           {{"hours", c.data.hours},
                            {"pose_dim", c.data.pose_dim},

@@ -245,7 +245,8 @@ std::string git_revision() {
   return out;
 }
 
-void write_run_metadata(const std::string& run_dir, const RunConfig& config) {
+void write_run_metadata(const std::string& run_dir, const RunConfig& config,
+                        const std::vector<std::string>& skipped_files) {
   fs::create_directories(run_dir);
   const auto resolved = to_json(config);
   core::write_file_atomic(run_dir + "/config.json", resolved.dump(2) + "\n");
@@ -263,7 +264,9 @@ void write_run_metadata(const std::string& run_dir, const RunConfig& config) {
       {"host", host},
       {"started", static_cast<int64_t>(std::chrono::duration_cast<std::chrono::seconds>(
                                            std::chrono::system_clock::now().time_since_epoch())
-                                           .count())}};
+                                           .count())},
+      {"skipped_files", skipped_files.size()},
+      {"skipped", skipped_files}};
   core::write_file_atomic(run_dir + "/meta.json", meta.dump(2) + "\n");
 }
 
@@ -312,7 +315,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
     }
     if (writer) fs::remove(metrics_path);
   }
-  if (writer) write_run_metadata(dir, config);
+  if (writer) write_run_metadata(dir, config, data.skipped_files);
 
   TrainResult result;
   result.step = st.step;
@@ -482,15 +485,24 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
 
 PreparedData load_training_data(const RunConfig& config) {
   std::vector<rig::Clip> clips;
+  std::vector<data::BadFile> skipped;
   if (config.data.source == "files") {
     data::LoadOptions lo;
     lo.prefer = config.data.prefer;
-    clips = data::load_clips(config.data.paths, lo);
+    lo.skip_bad_files = config.data.on_bad_file == "skip";
+    clips = data::load_clips(config.data.paths, lo, &skipped);
+    if (!skipped.empty()) {
+      core::log_warn("data.on_bad_file: skip left out {} clip file(s) (listed in meta.json)",
+                     skipped.size());
+    }
   } else {
     clips = generate_training_clips(config.data);
   }
-  return prepare_data(std::move(clips), config.data.test_fraction, config.data.test_pattern,
-                      config.data.val_fraction, config.data.split_seed, config.data.window);
+  auto prepared =
+      prepare_data(std::move(clips), config.data.test_fraction, config.data.test_pattern,
+                   config.data.val_fraction, config.data.split_seed, config.data.window);
+  for (const auto& b : skipped) prepared.skipped_files.push_back(b.message());
+  return prepared;
 }
 
 }  // namespace aislib::train

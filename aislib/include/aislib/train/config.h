@@ -18,6 +18,9 @@ struct DataConfig {
   std::string source = "generated";
   std::vector<std::string> paths;  ///< files, folders or globs (resolved against the config's folder)
   std::string prefer = "auto";     ///< see data::LoadOptions::prefer
+  /// A clip file that fails to load: "error" stops (the file's error), "skip" leaves it out,
+  /// logs it and lists it in meta.json.
+  std::string on_bad_file = "error";
   // Generator (source = generated).
   double hours = 0.25;        ///< amount of animation to generate
   int64_t pose_dim = 64;      ///< approximate D of the generated rig

@@ -25,6 +25,8 @@ struct PreparedData {
   rig::Normalizer normalizer;
   std::vector<rig::Clip> clips;
   std::vector<int> train, val, test;  ///< clip indices
+  /// "file:line: cause" of every file that data.on_bad_file: skip left out (meta.json).
+  std::vector<std::string> skipped_files;
 };
 
 /// Splits clips (test by pattern or fraction, then validation from the training clips) and fits

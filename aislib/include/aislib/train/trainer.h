@@ -5,7 +5,7 @@
 //
 // Run directory layout:
 //   config.yaml, config.json     the resolved config
-//   meta.json                    git revision, seed, torch version, threads, start time
+//   meta.json                    git revision, seed, torch version, threads, start, skipped files
 //   metrics.jsonl                one JSON object per logged step / validation
 //   checkpoints/step_XXXXXXXX/   model.ckpt + state.pt (optimizer, sigma, counters)
 //   last -> checkpoints/step_... the newest complete checkpoint (an atomically replaced symlink)
@@ -53,8 +53,10 @@ PreparedData load_training_data(const RunConfig& config);
 /// The learning rate at a step (warm-up, then cosine / step / constant).
 double learning_rate(const OptimConfig& optim, int64_t step, int64_t total_steps);
 
-/// Writes the config, the git revision, the seed and the environment into a run directory.
-void write_run_metadata(const std::string& run_dir, const RunConfig& config);
+/// Writes the config, the git revision, the seed, the environment and the skipped clip files
+/// (PreparedData::skipped_files) into a run directory.
+void write_run_metadata(const std::string& run_dir, const RunConfig& config,
+                        const std::vector<std::string>& skipped_files = {});
 
 /// The source tree's git revision ("unknown" outside a checkout).
 std::string git_revision();
