@@ -11,6 +11,7 @@
 
 #include "aislib/core/error.h"
 #include "aislib/core/threads.h"
+#include "aislib/rig/curve_paths.h"
 #include "aislib/schedules/rng.h"
 
 namespace aislib::data {
@@ -313,13 +314,13 @@ std::vector<std::vector<AttrSpec>> attribute_tiers() {
 std::string data_path(const AttrSpec& a) {
   switch (a.kind) {
     case AttributeKind::kTranslation:
-      return "pose.bones[\"" + a.controller + "\"].location";
+      return rig::curve_data_path(a.controller, "location");
     case AttributeKind::kRotation:
-      return "pose.bones[\"" + a.controller + "\"].rotation_quaternion";
+      return rig::curve_data_path(a.controller, "rotation_quaternion");
     case AttributeKind::kScale:
-      return "pose.bones[\"" + a.controller + "\"].scale";
+      return rig::curve_data_path(a.controller, "scale");
     default:
-      return "pose.bones[\"" + a.controller + "\"][\"" + a.attribute + "\"]";
+      return rig::curve_data_path(a.controller, a.attribute, true);
   }
 }
 
