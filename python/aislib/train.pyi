@@ -90,6 +90,12 @@ class PreparedData:
     def schema(self) -> aislib.rig.RigSchema:
         ...
     @property
+    def skipped_files(self) -> List[str]:
+        """
+        'file:line: cause' of each file data.on_bad_file: skip left out
+        """
+        ...
+    @property
     def test(self) -> List[int]:
         ...
     @property
@@ -146,7 +152,7 @@ def run_config(config: object, overrides: object = ...) -> aislib.train.RunConfi
 
 def run_experiment(path: str, overrides: object = ..., *, runs_dir: str = ..., results_dir: str = ..., quiet: bool = ..., on_log: object = ...) -> dict:
     """
-    Runs an experiment file as `ais run` (runs one after another in this process; finished runs are skipped): overrides {'scale': 'quick', 'train.steps': 50} or ['train.steps=50']. on_log(run: str, record: dict) per logged step. Returns {rows, sets, scores[row][set] = [{stl1, npss, l1} per seed], lafan1, markdown, csv}; also writes results_dir/NAME.md/.csv.
+    Runs an experiment file as `ais run` (runs one after another in this process; finished runs are skipped): overrides {'scale': 'quick', 'train.steps': 50} or ['train.steps=50']. on_log(run: str, record: dict) per logged step. Returns {rows, sets, scores[row][set] = [{stl1, npss, l1} per seed], lafan1, markdown, csv}; also writes results_dir/NAME-SCALE.md/.csv with their provenance.
     """
     ...
 

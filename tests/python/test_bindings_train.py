@@ -83,8 +83,10 @@ def test_ais_run_checkpoint_loads_in_python_with_the_same_predictions_and_scores
     for name, t in theirs.items():
         assert torch.allclose(getattr(mine, name), t, rtol=0, atol=1e-6), name
 
-    with open(results / "tiny_heads.csv") as f:
-        table = {(r["model"], r["set"], r["metric"]): float(r["mean"]) for r in csv.DictReader(f)}
+    with open(results / "tiny_heads-default.csv") as f:
+        # The provenance lines lead the file as "# key: value" comments.
+        rows = csv.DictReader(line for line in f if not line.startswith("#"))
+        table = {(r["model"], r["set"], r["metric"]): float(r["mean"]) for r in rows}
     for s in aislib.train.build_eval_sets(config, data):
         scores = aislib.eval.evaluate_sequences(s.sequences, model, data.schema)
         assert scores["stl1"] == pytest.approx(table[("ais", s.name, "stl1")], abs=2e-6)

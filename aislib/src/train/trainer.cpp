@@ -284,7 +284,8 @@ double learning_rate(const OptimConfig& o, int64_t step, int64_t total) {
   return min_lr + 0.5 * (o.lr - min_lr) * (1.0 + std::cos(M_PI * progress));
 }
 
-void write_run_metadata(const std::string& run_dir, const RunConfig& config) {
+void write_run_metadata(const std::string& run_dir, const RunConfig& config,
+                        const std::vector<std::string>& skipped_files) {
   fs::create_directories(run_dir);
   const auto resolved = to_json(config);
   core::write_file_atomic(run_dir + "/config.json", resolved.dump(2) + "\n");
@@ -302,7 +303,9 @@ void write_run_metadata(const std::string& run_dir, const RunConfig& config) {
       {"host", host},
       {"started", static_cast<int64_t>(std::chrono::duration_cast<std::chrono::seconds>(
                                            std::chrono::system_clock::now().time_since_epoch())
-                                           .count())}};
+                                           .count())},
+      {"skipped_files", skipped_files.size()},
+      {"skipped", skipped_files}};
   core::write_file_atomic(run_dir + "/meta.json", meta.dump(2) + "\n");
 }
 
@@ -351,7 +354,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
     }
     if (writer) fs::remove(metrics_path);
   }
-  if (writer) write_run_metadata(dir, config);
+  if (writer) write_run_metadata(dir, config, data.skipped_files);
 
   TrainResult result;
   result.step = st.step;
@@ -529,15 +532,22 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
 
 PreparedData load_training_data(const RunConfig& config) {
   std::vector<rig::Clip> clips;
+  std::vector<data::BadFile> skipped;
   if (config.data.source == "files") {
     data::LoadOptions lo;
     lo.prefer = config.data.prefer;
-    clips = data::load_clips(config.data.paths, lo);
+    lo.skip_bad_files = config.data.on_bad_file == "skip";
+    clips = data::load_clips(config.data.paths, lo, &skipped);
+    if (!skipped.empty()) {
+      core::log_warn("data.on_bad_file: skip left out {} clip file(s) (listed in meta.json)",
+                     skipped.size());
+    }
   } else {
     clips = generate_training_clips(config.data);
   }
   auto data = prepare_data(std::move(clips), config.data.test_fraction, config.data.test_pattern,
                            config.data.val_fraction, config.data.split_seed, config.data.window);
+  for (const auto& b : skipped) data.skipped_files.push_back(b.message());
   if (config.data.mirror) {
     rig::MirrorOptions mirror;
     mirror.world_axis = config.data.mirror_world_axis;
