@@ -163,6 +163,19 @@ void register_train(py::module_& root) {
         "after 'a.b=value' overrides (dict {'train.steps': 100} or list). aislib.ConfigError "
         "lists every problem.");
 
+  m.def(
+      "experiment_runs",
+      [](const std::string& path, const py::object& overrides) {
+        const auto spec = tr::read_experiment(path, overrides_from_python(overrides));
+        py::list runs;
+        for (const auto& [variant, config] : spec.runs) runs.append(py::make_tuple(variant, config));
+        return runs;
+      },
+      py::arg("path"), py::arg("overrides") = py::none(),
+      "The runs of an experiment file as `ais run` expands them: [(variant, RunConfig)] in order, one "
+      "per variant and seed, after overrides ('scale=medium', 'experiment.seeds=[0,1]', "
+      "'train.steps=50'). Every run's config is validated (aislib.ConfigError lists every problem).");
+
   py::class_<tr::PreparedData>(m, "PreparedData",
                                "Clips with one rig, a normaliser fitted on the training clips "
                                "and the train/val/test split (clip indices).")

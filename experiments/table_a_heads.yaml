@@ -23,4 +23,18 @@ experiment:
     fixed_gate: [model.head.name=fixed_gate]
     ais: [model.head.name=ais]
   baselines: [slerp, spline]
+  # The paper's claims (Table a), each checked by a paired bootstrap over seeds x held-out sequences.
+  claims:
+    ais_best:
+      text: AIS has the best STL1 on all three sets
+      better: [ais]
+      than: [direct, slerp_offset, linear6d_offset, previous_offset, interp_only, interp_offset, fixed_gate]
+    direct_worst:
+      text: Direct synthesis is the worst head
+      better: [slerp_offset, linear6d_offset, previous_offset, interp_only, interp_offset, fixed_gate, ais]
+      than: [direct]
+    learned_beats_fixed_interpolation:
+      text: Learned interpolation beats fixed interpolation + offset
+      better: [interp_only]
+      than: [slerp_offset, linear6d_offset]
 schedule: {name: dba, augmentation: 2}

@@ -20,5 +20,22 @@ experiment:
     random_0.8: [schedule.name=random, schedule.ratio=0.8]
     random_0.9: [schedule.name=random, schedule.ratio=0.9]
     random_0.95: [schedule.name=random, schedule.ratio=0.95]
+  # The paper's claims (Table b), each checked by a paired bootstrap over seeds x held-out sequences.
+  claims:
+    dba_best_on_algo:
+      text: DBA-based training is best on Algo
+      better: [dba]
+      than: [random_0.8, random_0.9, random_0.95]
+      sets: [algo]
+    random_0.9_best_on_rand:
+      text: Random r = 0.9 is best on Rand
+      better: [random_0.9]
+      than: [dba, dba_aug1, dba_aug2, dba_aug3, random_0.8, random_0.95]
+      sets: [rand]
+    dba_aug2_best_on_prod:
+      text: DBA + augmentation level 2 is best on Prod
+      better: [dba_aug2]
+      than: [dba, dba_aug1, dba_aug3, random_0.8, random_0.9, random_0.95]
+      sets: [prod]
 model:
   head: {name: ais}

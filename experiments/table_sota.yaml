@@ -51,3 +51,9 @@ experiment:
                   data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
                   schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
   baselines: [slerp, spline]
+  # The paper's claim (SOTA table), checked by a paired bootstrap over seeds x held-out sequences.
+  claims:
+    ais_beats_sota:
+      text: AIS-BiLSTM beats Δ-Interpolator, CITL and CondMDI on the keyframe sets
+      better: [ais_bilstm]
+      than: [delta_interpolator, citl, condmdi]

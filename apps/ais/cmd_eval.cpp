@@ -17,6 +17,7 @@
 
 #include "aislib/core/error.h"
 #include "aislib/core/logging.h"
+#include "aislib/core/provenance.h"
 #include "aislib/data/dataset.h"
 #include "aislib/data/synthetic.h"
 #include "aislib/eval/baselines.h"
@@ -50,6 +51,7 @@ struct EvalArgs {
   std::vector<int64_t> gaps{5, 15, 30, 45};
   std::string json_path;
   std::string csv_path;
+  std::string markdown_path;
 };
 
 /// The subject of --model; an unknown baseline is a usage error.
@@ -237,9 +239,13 @@ void print_lafan1_table(const std::string& label, const eval::Lafan1Benchmark& b
 }
 
 void run_eval(const EvalArgs& args) {
+  const auto started = std::chrono::steady_clock::now();
+  auto provenance = aislib::core::start_provenance(command_line());
   const auto subject = make_subject(args.model);
   nlohmann::json report = {{"model", subject.label}};
   std::vector<std::string> csv{"set,metric,gap,value"};
+  // The markdown tables, as the documentation quotes them.
+  std::string md;
   std::vector<std::string> rig_sets;
   bool lafan1 = false;
   for (const auto& s : args.sets) {
@@ -288,6 +294,16 @@ void run_eval(const EvalArgs& args) {
       csv.push_back(fmt::format("{},npss,,{:.9g}", s, r.npss));
     }
     print_rig_table(subject.label, rig_sets, scores, rd.schema);
+    md += "\n| Model |";
+    std::string rule = "|---|";
+    for (const auto& s : rig_sets) {
+      md += " " + set_title(s) + " STL1 | " + set_title(s) + " NPSS |";
+      rule += "---|---|";
+    }
+    md += "\n" + rule + "\n| " + subject.label + " |";
+    for (const auto& s : rig_sets) md += fmt::format(" {:.4f} | {:.4g} |", scores[s].stl1, scores[s].npss);
+    md += fmt::format("\n\n{} held-out clips of {} (split seed {}), D = {}.\n", rd.held_out.size(),
+                      rd.clips.size(), args.seed, rd.schema.pose_dim());
     fmt::print("  {} held-out clips of {} (split seed {}), D = {}\n", rd.held_out.size(),
                rd.clips.size(), args.seed, rd.schema.pose_dim());
   }
@@ -301,6 +317,22 @@ void run_eval(const EvalArgs& args) {
     torch::NoGradGuard no_grad;
     const auto results = eval::evaluate_lafan1(bench, predictor);
     print_lafan1_table(subject.label, bench, results);
+    md += "\n| metric | Model |";
+    std::string rule = "|---|---|";
+    for (const auto& r : results) {
+      md += fmt::format(" n = {} |", r.gap);
+      rule += "---|";
+    }
+    md += "\n" + rule + "\n";
+    for (int m = 0; m < 3; ++m) {
+      md += std::string("| ") + (m == 0 ? "L2P" : m == 1 ? "L2Q" : "NPSS") + " | " + subject.label + " |";
+      for (const auto& r : results) {
+        md += m == 2 ? fmt::format(" {:.4f} |", r.npss) : fmt::format(" {:.3f} |", m == 0 ? r.l2p : r.l2q);
+      }
+      md += "\n";
+    }
+    md += fmt::format("\nLaFAN1: {} test windows (subject 5), statistics from {} training windows.\n",
+                      bench.test.size(), bench.train_windows);
     auto& j = report["lafan1"];
     j["test_windows"] = bench.test.size();
     j["train_windows"] = bench.train_windows;
@@ -311,6 +343,18 @@ void run_eval(const EvalArgs& args) {
       csv.push_back(fmt::format("lafan1,npss,{},{:.9g}", r.gap, r.npss));
     }
   }
+  provenance.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  provenance.load_end = aislib::core::machine_info().load1;
+  report["provenance"] = {{"command", provenance.command},   {"revision", provenance.revision},
+                          {"started", provenance.started},   {"machine", provenance.machine_start},
+                          {"wall_seconds", provenance.wall_seconds}};
+  if (!args.markdown_path.empty()) {
+    std::ofstream out(args.markdown_path);
+    if (!out) throw aislib::core::IoError("cannot write '" + args.markdown_path + "'");
+    out << "### " << subject.label << "\n\n<!-- written by ais eval: do not edit by hand -->\n"
+        << aislib::core::provenance_lines(provenance, "- ") << md;
+  }
   if (!args.json_path.empty()) {
     std::ofstream out(args.json_path);
     if (!out) throw aislib::core::IoError("cannot write '" + args.json_path + "'");
@@ -319,6 +363,7 @@ void run_eval(const EvalArgs& args) {
   if (!args.csv_path.empty()) {
     std::ofstream out(args.csv_path);
     if (!out) throw aislib::core::IoError("cannot write '" + args.csv_path + "'");
+    out << aislib::core::provenance_lines(provenance, "# ");
     for (const auto& line : csv) out << line << "\n";
   }
 }
@@ -361,7 +406,10 @@ void register_eval(CLI::App& app) {
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--json", args->json_path, "Write the scores as JSON");
-  cmd->add_option("--csv", args->csv_path, "Write the scores as CSV (set,metric,gap,value)");
+  cmd->add_option("--csv", args->csv_path,
+                  "Write the scores as CSV (set,metric,gap,value), after '# ' provenance lines");
+  cmd->add_option("--markdown", args->markdown_path,
+                  "Write the tables as markdown with their provenance (command, revision, machine)");
   cmd->callback([args] { run_eval(*args); });
 }
 

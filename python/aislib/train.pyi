@@ -135,6 +135,12 @@ def collate(poses: List[torch.Tensor], keys: List[List[int]]) -> aislib.train.Ba
     """
     ...
 
+def experiment_runs(path: str, overrides: object = ...) -> list:
+    """
+    The runs of an experiment file as `ais run` expands them: [(variant, RunConfig)] in order, one per variant and seed, after overrides ('scale=medium', 'experiment.seeds=[0,1]', 'train.steps=50'). Every run's config is validated (aislib.ConfigError lists every problem).
+    """
+    ...
+
 def load_training_data(config: object) -> aislib.train.PreparedData:
     """
     The data a run config names (generated or files), split and normalised as the trainer does.

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "aislib/config/reader.h"
+#include "aislib/train/claims.h"
 #include "aislib/train/experiment.h"
 
 namespace fs = std::filesystem;
@@ -25,9 +26,9 @@ std::string read_text(const std::string& path) {
 }
 
 /// A two-variant experiment on the Quaternius curves with tiny models.
-std::string write_sweep(const std::string& dir) {
+std::string write_sweep(const std::string& dir, const std::string& experiment_extra = "") {
   const std::string exp = dir + "/sweep.yaml";
-  std::ofstream(exp) << "experiment:\n  name: sweep\n  seeds: [0]\n  scale: quick\n"
+  std::ofstream(exp) << "experiment:\n  name: sweep\n  seeds: [0]\n  scale: quick\n" + experiment_extra +
                         "  scales: {quick: [], medium: [train.steps=6]}\n"
                         "  variants: {a: [model.head.name=ais], random_0.8: [schedule.name=random, "
                         "schedule.ratio=0.8]}\n"
@@ -126,5 +127,79 @@ TEST_CASE("ais run writes results NAME-SCALE with their provenance, and provenan
     CHECK(!p.at("git_revision").get<std::string>().empty());
     CHECK_THAT(p.at("command").get<std::string>(), Catch::StartsWith("ais run "));
   }
+  fs::remove_all(dir);
+}
+
+TEST_CASE("compare_pair: the mean paired difference, its bootstrap interval and the verdict", "[experiment][claims]") {
+  using train::compare_pair;
+  // A constant difference: every resample has the same mean, so the interval is that point.
+  const train::SeedSequenceScores a = {{1.0, 2.0, 3.0}, {1.5, 2.5, 3.5}};
+  const train::SeedSequenceScores b = {{1.2, 2.2, 3.2}, {1.7, 2.7, 3.7}};
+  auto p = compare_pair(a, b, 7);
+  CHECK(p.mean_difference == Approx(-0.2));
+  CHECK(p.low == Approx(-0.2));
+  CHECK(p.high == Approx(-0.2));
+  CHECK(p.verdict == "reproduced");
+  CHECK(p.seeds == 2);
+  CHECK(p.sequences == 3);
+  CHECK(compare_pair(b, a, 7).verdict == "not reproduced");
+  // A one-entry row (a classical baseline) is paired with every seed of the other row.
+  const train::SeedSequenceScores baseline = {{1.0, 2.0, 3.0}};
+  auto q = compare_pair(a, baseline, 7);
+  CHECK(q.mean_difference == Approx(0.25));  // (0 + 0.5) / 2
+  CHECK(q.seeds == 2);
+  // Differences of both signs: the interval holds 0 and the mean lies inside it.
+  const train::SeedSequenceScores c = {{0.0, 1.0, 0.0, 1.0, 0.0, 1.0}};
+  const train::SeedSequenceScores d = {{0.5, 0.5, 0.5, 0.5, 0.5, 0.5}};
+  auto u = compare_pair(c, d, 7);
+  CHECK(u.mean_difference == Approx(0.0).margin(1e-12));
+  CHECK(u.low < 0);
+  CHECK(u.high > 0);
+  CHECK(u.verdict == "undecided");
+  // The interval is the 2.5 and 97.5 percentiles of the resampled means: with d = +-0.5 on 6
+  // sequences the mean of a resample is (k - 3) / 6 for k ~ Binomial(6, 1/2); P(k <= 1) = 7/64 >
+  // 2.5 %, P(k = 0) = 1/64 < 2.5 %, so the low end lies in [-0.5, -1/3].
+  CHECK(u.low >= -0.5 - 1e-12);
+  CHECK(u.low <= -1.0 / 3.0 + 1e-12);
+  // Same seed, same draws.
+  CHECK(compare_pair(c, d, 7).low == u.low);
+  CHECK_THROWS_WITH(compare_pair(a, {{1.0, 2.0}}, 0), Catch::Contains("sequences"));
+  CHECK_THROWS_WITH(compare_pair(a, {{1.0}, {2.0}, {3.0}}, 0), Catch::Contains("seeds"));
+}
+
+TEST_CASE("experiment.claims: unknown rows and empty lists are config errors with their paths",
+          "[experiment][claims]") {
+  const auto dir = testing::temp_dir("aislib_exp", "claims_bad");
+  const auto exp = write_sweep(dir, "  claims:\n    bad: {text: t, better: [nope], than: []}\n");
+  try {
+    train::read_experiment(exp, {});
+    FAIL("no error");
+  } catch (const config::ConfigError& e) {
+    const std::string what = e.what();
+    CHECK_THAT(what, Catch::Contains("experiment.claims.bad.than") && Catch::Contains("at least one row"));
+    CHECK_THAT(what, Catch::Contains("unknown row 'nope'"));
+  }
+  fs::remove_all(dir);
+}
+
+TEST_CASE("ais run checks the experiment's claims on per-sequence STL1 and reports them", "[experiment][claims]") {
+  const auto dir = testing::temp_dir("aislib_exp", "claims");
+  const auto exp = write_sweep(dir, "  baselines: [linear]\n  claims:\n    a_beats_linear:\n"
+                                    "      text: The model beats linear interpolation\n"
+                                    "      better: [a]\n      than: [linear]\n      sets: [algo]\n");
+  REQUIRE(testing::run_ais({"run", exp, "--runs-dir", dir + "/runs", "--results-dir", dir + "/results",
+                            "experiment.variants.random_0.8=[]", "--quiet"}) == 0);
+  const std::string md = read_text(dir + "/results/sweep-quick.md");
+  CHECK_THAT(md, Catch::Contains("The paper's claims") &&
+                     Catch::Contains("**The model beats linear interpolation** (`a_beats_linear`): Algo."));
+  CHECK_THAT(md, Catch::Contains("| a | linear | Algo. |"));
+  const auto ev = nlohmann::json::parse(read_text(dir + "/runs/sweep/quick/a/seed0/eval.json"));
+  const auto& algo = ev.at("algo");
+  CHECK(algo.at("stl1_sequences").size() == algo.at("sequences").get<size_t>());
+  double mean = 0;
+  for (const auto& v : algo.at("stl1_sequences")) mean += v.get<double>();
+  mean /= static_cast<double>(algo.at("stl1_sequences").size());
+  // STL1 is the mean over sequences of their own STL1.
+  CHECK(mean == Approx(algo.at("stl1").get<double>()).epsilon(1e-6));
   fs::remove_all(dir);
 }

@@ -157,12 +157,12 @@ TEST_CASE("FK positions of the pose vector equal the quaternion FK; the position
   CHECK(std.min().item<double>() > 0);
   auto zero = train::fk_position_l1(pose, clip.pose.unsqueeze(0), layout, std, mask);
   CHECK(zero.item<double>() == Approx(0.0).margin(1e-6));
-  // A 10 cm shift of the root moves every joint by 10 cm along x: the loss is mean(10 / std_x).
+  // A 10 cm shift of the root moves every joint by 10 cm along x: the loss is sum_j 10 / std_jx.
   auto shifted = clip.pose.unsqueeze(0).clone();
   const int root_t = clip.schema.slice("Hips", "translate").offset;
   shifted.select(2, root_t).add_(10.0);
   auto l = train::fk_position_l1(pose, shifted, layout, std, mask);
-  const double want = (10.0 / std.view({22, 3}).select(1, 0)).sum().item<double>() / 66.0;
+  const double want = (10.0 / std.view({22, 3}).select(1, 0)).sum().item<double>();
   CHECK(l.item<double>() == Approx(want).epsilon(1e-4));
   l.backward();
   CHECK(pose.grad().abs().sum().item<double>() > 0);

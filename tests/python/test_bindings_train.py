@@ -53,6 +53,18 @@ def test_bad_overrides_raise_config_error(tmp_path):
                               runs_dir=str(tmp_path / "runs"))
 
 
+def test_experiment_runs_expands_variants_and_seeds_with_overrides(tmp_path):
+    path = tmp_path / "tiny_heads.yaml"
+    path.write_text(EXPERIMENT)
+    runs = aislib.train.experiment_runs(str(path), ["experiment.seeds=[3,4]", "train.steps=9"])
+    assert [variant for variant, _ in runs] == ["ais", "ais"]
+    resolved = [config.to_json() for _, config in runs]
+    assert [c["train"]["seed"] for c in resolved] == [3, 4]
+    assert all(c["train"]["steps"] == 9 for c in resolved)
+    with pytest.raises(aislib.ConfigError, match="train.stepz"):
+        aislib.train.experiment_runs(str(path), {"train.stepz": 5})
+
+
 def test_ais_run_checkpoint_loads_in_python_with_the_same_predictions_and_scores(tmp_path):
     """A run trained and scored by `ais run`: its best.ckpt predicts in Python what C++ predicts
     (1e-6), and Python scores it on the runner's own sets as the runner's table says."""

@@ -8,6 +8,7 @@
 #include <ctime>
 #include <fstream>
 #include <thread>
+#include <utility>
 
 namespace aislib::core {
 namespace {
@@ -75,6 +76,27 @@ std::string format_duration(double seconds) {
   const int64_t h = total / 3600, min = (total % 3600) / 60, s = total % 60;
   if (h > 0) return fmt::format("{} h {:02d} min {:02d} s", h, min, s);
   return fmt::format("{} min {:02d} s", min, s);
+}
+
+Provenance start_provenance(std::string command) {
+  Provenance p;
+  p.command = std::move(command);
+  p.revision = git_revision();
+  p.started = utc_now();
+  p.machine_start = describe(machine_info());
+  return p;
+}
+
+std::string provenance_lines(const Provenance& p, const std::string& prefix) {
+  if (p.revision.empty()) return "";
+  std::string out;
+  out += prefix + "written by: `" + (p.command.empty() ? std::string("ais") : p.command) + "`\n";
+  out += prefix + "revision: " + p.revision + "\n";
+  out += prefix + "started: " + p.started + "\n";
+  out += prefix + "wall time: " + format_duration(p.wall_seconds) + "\n";
+  out += prefix + "machine: " + p.machine_start + " at the start" +
+         (p.load_end >= 0 ? fmt::format(", {:.2f} at the end", p.load_end) : std::string()) + "\n";
+  return out;
 }
 
 }  // namespace aislib::core

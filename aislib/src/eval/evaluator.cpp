@@ -56,6 +56,7 @@ EvalScores evaluate_sequences(const std::vector<EvalSequence>& sequences,
   EvalScores scores;
   NpssAccumulator npss_sum;
   double stl1_sum = 0, l1_sum = 0;
+  scores.stl1_per_sequence.assign(sequences.size(), 0.0);
   auto by_dimension = torch::zeros({D}, torch::kDouble);
   const size_t batch = static_cast<size_t>(std::max<int64_t>(1, options.batch_size));
   for (size_t first = 0; first < order.size(); first += batch) {
@@ -90,6 +91,8 @@ EvalScores evaluate_sequences(const std::vector<EvalSequence>& sequences,
     auto gt = poses.to(torch::kDouble);
     const auto parts = stl1_parts(pred, gt, masked.keymask, lengths);
     stl1_sum += parts.stl1.sum().item<double>();
+    const auto per_sequence = parts.stl1.contiguous();
+    for (size_t i = 0; i < count; ++i) scores.stl1_per_sequence[order[first + i]] = per_sequence[static_cast<int64_t>(i)].item<double>();
     by_dimension += parts.by_dimension.sum(0);
     l1_sum += l1(pred, gt, lengths).sum().item<double>();
     npss_sum.add(npss_parts(pred, gt, lengths));

@@ -10,7 +10,7 @@
 namespace aislib::models {
 namespace {
 
-constexpr int64_t kTimeFeatures = 64;  // sinusoids of the frame index feeding the queries
+constexpr int64_t kQueryTimeFeatures = 64;  // sinusoids of the frame index feeding the queries
 
 torch::Tensor drop(const torch::Tensor& x, double p, bool training) {
   return torch::nn::functional::dropout(
@@ -54,7 +54,7 @@ CitlImpl::CitlImpl(const CitlOptions& options_) : options(options_) {
   const int64_t d = options.input_dim() - 1, w = options.width();
   const int64_t offsets = 2 * options.max_distance() + 1;
   keyframe_input_ = register_module("keyframe_input", torch::nn::Linear(d, w));
-  query_input_ = register_module("query_input", torch::nn::Linear(kTimeFeatures, w));
+  query_input_ = register_module("query_input", torch::nn::Linear(kQueryTimeFeatures, w));
   encoder_bias_ = register_parameter("encoder_bias", torch::zeros({options.heads(), offsets}));
   generator_bias_ = register_parameter("generator_bias", torch::zeros({options.heads(), offsets}));
   decoder_bias_ = register_parameter("decoder_bias", torch::zeros({options.heads(), offsets}));
@@ -94,9 +94,9 @@ torch::Tensor CitlImpl::forward(const torch::Tensor& s0, const torch::Tensor& le
     keys = layer->as<CitlLayer>()->forward(keys, m.keymask, encoder_bias);
   }
   // 2. One query per frame from its time index, attending to the keyframe tokens.
-  auto time = sinusoidal_positions(n, kTimeFeatures, s0.options())
+  auto time = sinusoidal_positions(n, kQueryTimeFeatures, s0.options())
                   .unsqueeze(0)
-                  .expand({b, n, kTimeFeatures});
+                  .expand({b, n, kQueryTimeFeatures});
   auto tokens = query_input_->forward(time);
   const auto generator_bias = relative_bias(generator_bias_, n);
   for (const auto& layer : *generator_) {

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <set>
 #include <thread>
 
@@ -151,6 +152,20 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
       ex.report("baselines", "unknown baseline '" + b + "' (known: " + known + ")");
     }
   }
+  spec.claims = read_claims(ex.section("claims"));
+  {
+    // Every row a claim names must be a variant's row or a baseline.
+    std::set<std::string> rows(spec.baselines.begin(), spec.baselines.end());
+    for (const auto& v : spec.variants) rows.insert(row_of(v.name));
+    auto claims = ex.section("claims");
+    for (const auto& c : spec.claims) {
+      for (const auto* list : {&c.better, &c.than}) {
+        for (const auto& r : *list) {
+          if (!rows.count(r)) claims.report(c.name, "unknown row '" + r + "' (rows: variants and baselines)");
+        }
+      }
+    }
+  }
   ex.finish();
   diag.throw_if_any(path);
 
@@ -245,10 +260,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
   const ExperimentSpec& spec = options.task >= 0 ? task_spec : spec_in;
   ExperimentResult result;
   const auto started = std::chrono::steady_clock::now();
-  result.provenance.command = options.command_line;
-  result.provenance.revision = core::git_revision();
-  result.provenance.started = core::utc_now();
-  result.provenance.machine_start = core::describe(core::machine_info());
+  result.provenance = core::start_provenance(options.command_line.empty() ? "ais run" : options.command_line);
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int jobs = std::max(1, options.jobs);
 
@@ -384,7 +396,8 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
     bool changed = false;
     eval::Predictor predictor;
     for (const auto& set : sets) {
-      if (!ev.contains(set.name)) {
+      // eval.json files written before per-sequence scores were kept are evaluated again.
+      if (!ev.contains(set.name) || !ev[set.name].contains("stl1_sequences")) {
         if (!predictor) predictor = checkpoint_predictor(dir + "/best.ckpt");
         const auto start = std::chrono::steady_clock::now();
         const auto s = evaluate(predictor, data->schema, set, cfg.eval.batch_size);
@@ -393,13 +406,17 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
                                     static_cast<double>(std::max<int64_t>(1, s.sequences));
         core::log_info("{} {}: {:.3f} s per sequence", cfg.name, set.name, per_sequence);
         ev[set.name] = {{"stl1", s.stl1}, {"npss", s.npss}, {"l1", s.l1}, {"sequences", s.sequences},
-                        {"frames", s.frames}, {"keyposes", s.keyposes}, {"seconds_per_sequence", per_sequence}};
+                        {"frames", s.frames}, {"keyposes", s.keyposes}, {"seconds_per_sequence", per_sequence},
+                        {"stl1_sequences", s.stl1_per_sequence}};
+        const auto parts = eval::stl1_by_controller(s, data->schema);
+        if (!parts.empty()) ev[set.name]["largest_stl1_controller"] = {{"controller", parts.front().controller}, {"share", parts.front().share}};
         changed = true;
       }
       SetScore score;
       score.stl1 = ev[set.name]["stl1"].get<double>();
       score.npss = ev[set.name]["npss"].get<double>();
       score.l1 = ev[set.name]["l1"].get<double>();
+      score.stl1_per_sequence = ev[set.name]["stl1_sequences"].get<std::vector<double>>();
       result.scores[row][set.name].push_back(score);
     }
     if (auto bench = lafan1_for(cfg)) {
@@ -449,6 +466,42 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
       if (std::find(result.rows.begin(), result.rows.end(), b) == result.rows.end()) result.rows.push_back(b);
     }
   }
+  // 4. The paper's claims, from the per-sequence scores.
+  for (const auto& claim : spec.claims) {
+    ClaimResult cr;
+    cr.claim = claim;
+    const auto& sets = claim.sets.empty() ? result.sets : claim.sets;
+    for (const auto& set : sets) {
+      std::string verdict = "reproduced";
+      bool complete = true;
+      for (const auto& a : claim.better) {
+        for (const auto& b : claim.than) {
+          auto scores_of = [&](const std::string& row) {
+            SeedSequenceScores out;
+            if (auto it = result.scores.find(row); it != result.scores.end() && it->second.count(set)) {
+              for (const auto& s : it->second.at(set)) out.push_back(s.stl1_per_sequence);
+            }
+            return out;
+          };
+          const auto sa = scores_of(a), sb = scores_of(b);
+          if (sa.empty() || sb.empty()) {
+            complete = false;
+            continue;
+          }
+          const std::string key = claim.name + "/" + a + "/" + b + "/" + set;  // fixes the bootstrap's draws
+          auto pair = compare_pair(sa, sb, models::fnv1a64(key.data(), key.size()));
+          pair.better = a;
+          pair.than = b;
+          pair.set = set;
+          if (pair.verdict == "not reproduced") verdict = "not reproduced";
+          if (pair.verdict == "undecided" && verdict == "reproduced") verdict = "undecided";
+          cr.pairs.push_back(pair);
+        }
+      }
+      cr.verdict[set] = complete ? verdict : "incomplete (rows missing)";
+    }
+    result.claims.push_back(std::move(cr));
+  }
   result.provenance.wall_seconds = seconds_since(started);
   result.provenance.load_end = core::machine_info().load1;
   result.markdown = format_markdown(result, spec.name + " (" + spec.scale + ")");
@@ -488,24 +541,9 @@ std::string pretty_set(const std::string& s) {
 }
 }  // namespace
 
-namespace {
-/// The provenance lines, as `prefix key: value` (markdown list or CSV comments).
-std::string provenance_lines(const ExperimentProvenance& p, const std::string& prefix) {
-  if (p.revision.empty()) return "";
-  std::string out;
-  out += prefix + "written by: `" + (p.command.empty() ? std::string("ais run") : p.command) + "`\n";
-  out += prefix + "revision: " + p.revision + "\n";
-  out += prefix + "started: " + p.started + "\n";
-  out += prefix + "wall time: " + core::format_duration(p.wall_seconds) + "\n";
-  out += prefix + "machine: " + p.machine_start + " at the start" +
-         (p.load_end >= 0 ? fmt::format(", {:.2f} at the end", p.load_end) : std::string()) + "\n";
-  return out;
-}
-}  // namespace
-
 std::string format_markdown(const ExperimentResult& r, const std::string& title) {
   std::string out = "### " + title + "\n";
-  if (const auto lines = provenance_lines(r.provenance, "- "); !lines.empty()) {
+  if (const auto lines = core::provenance_lines(r.provenance, "- "); !lines.empty()) {
     out += "\n<!-- written by ais run: do not edit by hand -->\n" + lines;
   }
   if (r.sets.empty()) out += "\n(no Algo/Rand/Prod sets)\n";
@@ -547,6 +585,22 @@ std::string format_markdown(const ExperimentResult& r, const std::string& title)
       }
     }
     out += "\n";
+  }
+  if (!r.claims.empty()) {
+    out += "\n#### The paper's claims\n\nPaired per-sequence STL1 differences (row − other) over seeds × "
+           "held-out sequences; mean and bootstrap 95 % interval (seeds and sequences resampled). "
+           "Reproduced: the interval lies below 0; not reproduced: above 0; undecided: it contains 0.\n";
+    for (const auto& c : r.claims) {
+      out += "\n**" + c.claim.text + "** (`" + c.claim.name + "`):";
+      for (const auto& [set, verdict] : c.verdict) out += " " + pretty_set(set) + " " + verdict + ";";
+      out.back() = '\n';
+      out += "\n| row | other | set | mean difference | 95 % interval | seeds × sequences | verdict |\n"
+             "|---|---|---|---|---|---|---|\n";
+      for (const auto& p : c.pairs) {
+        out += fmt::format("| {} | {} | {} | {:+.4f} | [{:+.4f}, {:+.4f}] | {} × {} | {} |\n", p.better, p.than,
+                           pretty_set(p.set), p.mean_difference, p.low, p.high, p.seeds, p.sequences, p.verdict);
+      }
+    }
   }
   if (r.lafan1.empty()) return out;
   // LaFAN1 protocol: L2P, L2Q, NPSS per gap, best (lowest mean) in bold.
@@ -593,7 +647,7 @@ std::string format_markdown(const ExperimentResult& r, const std::string& title)
 }
 
 std::string format_csv(const ExperimentResult& r) {
-  std::string out = provenance_lines(r.provenance, "# ") + "model,set,metric,mean,std,seeds\n";
+  std::string out = core::provenance_lines(r.provenance, "# ") + "model,set,metric,mean,std,seeds\n";
   for (const auto& row : r.rows) {
     for (const auto& s : r.sets) {
       auto it = r.scores.find(row);

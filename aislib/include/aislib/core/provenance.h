@@ -29,4 +29,21 @@ std::string describe(const MachineInfo& machine);
 /// "1 h 02 min 03 s", "4 min 05 s", "12.3 s".
 std::string format_duration(double seconds);
 
+/// Where one results file comes from.
+struct Provenance {
+  std::string command;        ///< the command line that wrote it
+  std::string revision;       ///< git revision, "-dirty" when the tree had changes
+  std::string started;        ///< UTC, ISO 8601
+  std::string machine_start;  ///< cores, CPU, host, load at the start (describe)
+  double load_end = -1;       ///< 1-minute load average at the end
+  double wall_seconds = 0;
+};
+
+/// A Provenance for a job starting now: revision, time and machine filled in.
+Provenance start_provenance(std::string command);
+
+/// The provenance as lines `prefix key: value` (a markdown list with "- ", CSV comments with
+/// "# "): written by, revision, started, wall time, machine. Empty when no revision is set.
+std::string provenance_lines(const Provenance& p, const std::string& prefix);
+
 }  // namespace aislib::core

@@ -32,6 +32,8 @@ struct EvalOptions {
 
 struct EvalScores {
   double stl1 = 0;  ///< mean over sequences of the per-sequence STL1
+  /// Each sequence's STL1, in the order of the sequences given (for paired comparisons).
+  std::vector<double> stl1_per_sequence;
   double npss = 0;  ///< over all (sequence, dimension), weighted by the ground truth's power
   double l1 = 0;    ///< mean over sequences of the per-frame L1 (for reference)
   /// [D]: each pose slot's part of stl1 (eval::Stl1Parts, mean over sequences); sums to stl1.

@@ -19,8 +19,10 @@
 #include <string>
 #include <vector>
 
+#include "aislib/core/provenance.h"
 #include "aislib/eval/baselines.h"
 #include "aislib/eval/evaluator.h"
+#include "aislib/train/claims.h"
 #include "aislib/train/config.h"
 #include "aislib/train/pipeline.h"
 
@@ -38,6 +40,7 @@ struct ExperimentSpec {
   std::vector<uint64_t> seeds = {0};
   std::vector<Variant> variants;
   std::vector<std::string> baselines;
+  std::vector<Claim> claims;  ///< experiment.claims (claims.h)
   /// The resolved config of every (variant, seed), in order.
   std::vector<std::pair<std::string, RunConfig>> runs;  ///< (variant name, config)
   std::vector<std::string> base_overrides;               ///< scale + command-line overrides
@@ -88,14 +91,7 @@ struct ExperimentOptions {
 
 /// Where a table comes from; written at the top of results/NAME-SCALE.md and .csv, and (per
 /// run trained by this invocation) into the run's provenance.json.
-struct ExperimentProvenance {
-  std::string command;
-  std::string revision;  ///< git revision, "-dirty" when the tree had changes
-  std::string started;   ///< UTC, ISO 8601
-  std::string machine_start;  ///< cores, CPU, host, load at the start (core::describe)
-  double load_end = -1;       ///< 1-minute load average at the end
-  double wall_seconds = 0;
-};
+using ExperimentProvenance = core::Provenance;
 
 /// The run directory of run i of an experiment (runs_dir/NAME/SCALE/VARIANT/seedS).
 std::string experiment_run_dir(const ExperimentSpec& spec, const ExperimentOptions& options, size_t i);
@@ -109,6 +105,7 @@ struct ExperimentResult {
   std::map<std::string, std::map<int64_t, std::vector<std::array<double, 3>>>> lafan1;
   int64_t lafan1_windows = 0;
   ExperimentProvenance provenance;
+  std::vector<ClaimResult> claims;
   std::string markdown;
   std::string csv;
 };

@@ -2,8 +2,8 @@
 // A forward-kinematics position loss beside the pose loss (the LaFAN1 literature's global
 // position term: Harvey et al. 2020, Δ-Interpolator, Qin et al.): the L1 distance between the
 // global joint positions of the prediction and of the ground truth, each coordinate divided by
-// its standard deviation over the training windows (as the benchmark's L2P divides), averaged
-// over coordinates and loss frames. Differentiable through the 6D -> rotation map. Not in the
+// its standard deviation over the training windows (as the benchmark's L2P divides), summed over
+// the J*3 coordinates (as the pose loss sums over pose slots) and averaged over loss frames. Differentiable through the 6D -> rotation map. Not in the
 // paper, whose loss is on the pose vector alone.
 
 #include <torch/types.h>
@@ -31,7 +31,7 @@ struct FkLayout {
 /// gradients flow into the pose).
 torch::Tensor fk_positions(const torch::Tensor& pose, const FkLayout& layout);
 
-/// The position loss of one batch: mean over the frames of `frame_mask` [B, N] of the mean over
+/// The position loss of one batch: mean over the frames of `frame_mask` [B, N] of the sum over
 /// J*3 coordinates of |FK(pred) - FK(gt)| / std. pred, gt [B, N, D] unnormalised; std [J*3].
 torch::Tensor fk_position_l1(const torch::Tensor& pred, const torch::Tensor& gt, const FkLayout& layout,
                              const torch::Tensor& position_std, const torch::Tensor& frame_mask);
