@@ -15,7 +15,7 @@ model:
     bilstm: {layers: 2, hidden: 64}
   head:
     name: ais
-    mlp: {depth: 2, width: 64, activation: relu}
+    mlp: {depth: 2, width: 64, activation: leaky_relu}
   enforce_keyposes: true
 schedule: {name: dba, augmentation: 2}
 train:

@@ -22,6 +22,6 @@ model:
     mlp:                   # shared by MLP^alpha, MLP^synth, MLP^beta
       depth: 2
       width: 256
-      activation: relu
+      activation: leaky_relu
       dropout: 0.0
   enforce_keyposes: true   # write the input keyposes back at key frames

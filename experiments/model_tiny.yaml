@@ -9,4 +9,4 @@ model:
     bilstm: {layers: 1, hidden: 16}
   head:
     name: ais
-    mlp: {depth: 2, width: 32, activation: relu}
+    mlp: {depth: 2, width: 32, activation: leaky_relu}

@@ -20,5 +20,5 @@ model:
       activation: gelu
   head:
     name: ais
-    mlp: {depth: 2, width: 256, activation: relu}
+    mlp: {depth: 2, width: 256, activation: leaky_relu}
   enforce_keyposes: true

@@ -9,6 +9,10 @@ experiment:
   scale: quick
   scales:
     quick: []
+    # >= 20 held-out clips (1.5 h of generated data, 10 % by clip); every run on one torch thread so
+    # that --jobs 2 keeps both cores busy.
+    medium: [data.generator.hours=1.5, data.test_fraction=0.1, model.encoder.bilstm.hidden=96,
+             model.head.mlp.width=96, train.steps=6000, train.val_every=500, train.threads=1]
     paper: [data.generator.hours=8.5, data.generator.pose_dim=596, data.window=224, data.eval_window=224,
             data.eval_stride=224, model.encoder.bilstm.hidden=256, model.head.mlp.width=256,
             train.steps=100000, train.val_every=2000, train.optim.lr=0.001, train.workers=4]
@@ -20,6 +24,9 @@ experiment:
     random_0.8: [schedule.name=random, schedule.ratio=0.8]
     random_0.9: [schedule.name=random, schedule.ratio=0.9]
     random_0.95: [schedule.name=random, schedule.ratio=0.95]
+    # Not a row of the paper: r = 0.8 with relu in the head's MLPs, where the alpha MLP died (every
+    # hidden unit inactive, alpha constant), the "r = 0.8 cliff" (docs/models.md).
+    random_0.8_relu: [schedule.name=random, schedule.ratio=0.8, model.head.mlp.activation=relu]
   # The paper's claims (Table b), each checked by a paired bootstrap over seeds x held-out sequences.
   claims:
     dba_best_on_algo:

@@ -16,7 +16,7 @@ namespace aislib::config {
 struct MlpConfig {
   int64_t depth = 2;                ///< number of linear layers (1 = a single linear map)
   int64_t width = 256;              ///< width of the hidden layers
-  std::string activation = "relu";  ///< see models::mlp_activation_names()
+  std::string activation = "leaky_relu";  ///< see models::mlp_activation_names(); docs/models.md says why not relu
   double dropout = 0.0;             ///< after each hidden activation
 };
 

@@ -46,7 +46,9 @@ struct HeadOptions {
   /// Shared by all the head's MLPs: number of linear layers, hidden width, activation, dropout.
   TORCH_ARG(int64_t, mlp_depth) = 2;
   TORCH_ARG(int64_t, mlp_width) = 256;
-  TORCH_ARG(std::string, mlp_activation) = "relu";
+  /// leaky_relu, not relu: with relu the alpha MLP can die (every hidden unit inactive, alpha
+  /// constant), docs/models.md.
+  TORCH_ARG(std::string, mlp_activation) = "leaky_relu";
   TORCH_ARG(double, mlp_dropout) = 0.0;
   /// ais, interp_only, interp_offset: start at linear interpolation
   /// (config::HeadConfig::interpolation_prior).
