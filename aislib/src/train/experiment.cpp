@@ -14,6 +14,7 @@
 
 #include <fmt/format.h>
 #include <torch/torch.h>
+#include <yaml-cpp/yaml.h>
 
 #include "aislib/core/error.h"
 #include "aislib/config/paths.h"
@@ -67,12 +68,81 @@ void write_run_provenance(const std::string& dir, const ExperimentProvenance& p,
 
 }  // namespace
 
-ExperimentSpec read_experiment(const std::string& path, const std::vector<std::string>& overrides) {
+std::vector<std::string> read_override_file(const std::string& path) {
+  YAML::Node node;
+  try {
+    node = YAML::Load(core::read_text_file(path));
+  } catch (const YAML::Exception& e) {
+    throw core::ParseError(path, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.msg);
+  }
+  if (node.IsNull()) return {};
+  if (!node.IsMap()) throw core::ParseError(path, 1, "an override file is a mapping of key.path: value");
+  std::vector<std::string> out;
+  for (const auto& kv : node) {
+    YAML::Emitter value;  // flow style: one line, as on a command line
+    value << YAML::Flow << kv.second;
+    out.push_back(kv.first.Scalar() + "=" + value.c_str());
+  }
+  return out;
+}
+
+std::vector<std::string> expand_override_files(const std::vector<std::string>& overrides) {
+  std::vector<std::string> out;
+  for (const auto& o : overrides) {
+    const auto ext = fs::path(o).extension();
+    if (o.find('=') != std::string::npos || (ext != ".yaml" && ext != ".yml")) {
+      out.push_back(o);
+      continue;
+    }
+    if (!fs::is_regular_file(o)) throw core::IoError("override file '" + o + "' does not exist");
+    for (auto& entry : read_override_file(o)) out.push_back(std::move(entry));
+  }
+  return out;
+}
+
+namespace {
+/// The variants of a variant set: the `experiment.variants` mapping of each of its files (the
+/// best.yaml files of `ais tune`), which must have been written at the experiment's scale.
+/// "{scale}" in a file name is the scale; relative names are against the experiment's folder.
+std::vector<Variant> variant_set_variants(config::Section& sets, const std::string& set,
+                                          const std::vector<std::string>& files,
+                                          const std::string& experiment_path, const std::string& scale) {
+  std::vector<Variant> out;
+  for (std::string file : files) {
+    for (size_t at; (at = file.find("{scale}")) != std::string::npos;) file.replace(at, 7, scale);
+    if (fs::path(file).is_relative()) file = (fs::path(experiment_path).parent_path() / file).lexically_normal().string();
+    if (!fs::is_regular_file(file)) {
+      sets.report(set, "'" + file + "' does not exist (`ais tune` writes it: docs/tuning.md)");
+      continue;
+    }
+    config::Diagnostics diag;
+    const auto doc = config::Document::from_file(file);
+    auto root = doc.root(diag);
+    const std::string written_at = root.string("experiment.scale", scale);
+    if (written_at != scale) {
+      sets.report(set, "'" + file + "' was written at scale " + written_at + ", not " + scale);
+    }
+    auto variants = root.section("experiment.variants");
+    for (const auto& name : variants.keys()) {
+      if (std::any_of(out.begin(), out.end(), [&](const Variant& v) { return v.name == name; })) {
+        sets.report(set, "variant '" + name + "' is in two files ('" + file + "' is the second)");
+      }
+      out.push_back({name, variants.strings(name, {})});
+    }
+    for (const auto& issue : diag.issues()) sets.report(set, file + ": " + issue.path + ": " + issue.message);
+  }
+  return out;
+}
+}  // namespace
+
+ExperimentSpec read_experiment(const std::string& path, const std::vector<std::string>& overrides_in) {
   ExperimentSpec spec;
   spec.source = path;
+  const auto overrides = expand_override_files(overrides_in);
   // "experiment.*" overrides edit the experiment block itself ("scale=NAME" is short for
-  // experiment.scale=NAME); everything else overrides every run's config. A variant name may hold
-  // dots (random_0.8), so experiment.variants.NAME=[...] is applied after the block is read.
+  // experiment.scale=NAME, "variants=SET" for experiment.variant_set=SET); "tune.*" ones belong to
+  // `ais tune` (train/tune.h); everything else overrides every run's config. A variant name may
+  // hold dots (random_0.8), so experiment.variants.NAME=[...] is applied after the block is read.
   std::vector<std::string> run_overrides, experiment_overrides;
   std::vector<std::pair<std::string, std::string>> variant_overrides;
   const std::string variants_prefix = "experiment.variants.";
@@ -80,6 +150,10 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
     const auto eq = o.find('=');
     if (o.rfind("scale=", 0) == 0) {
       experiment_overrides.push_back("experiment." + o);
+    } else if (o.rfind("variants=", 0) == 0) {
+      experiment_overrides.push_back("experiment.variant_set=" + o.substr(eq + 1));
+    } else if (o.rfind("tune.", 0) == 0) {
+      continue;
     } else if (o.rfind(variants_prefix, 0) == 0 && eq != std::string::npos && eq > variants_prefix.size()) {
       variant_overrides.emplace_back(o.substr(variants_prefix.size(), eq - variants_prefix.size()), o.substr(eq + 1));
     } else if (o.rfind("experiment.", 0) == 0) {
@@ -122,6 +196,26 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
   scales.finish();
   auto variants = ex.section("variants");
   for (const auto& name : variants.keys()) spec.variants.push_back({name, variants.strings(name, {})});
+  spec.variant_set = ex.string("variant_set", "");
+  auto sets = ex.section("variant_sets");
+  const auto set_names = sets.keys();
+  for (const auto& name : set_names) {
+    const auto files = sets.strings(name, {});
+    if (const auto problem = config::path_component_problem(name); !problem.empty()) {
+      sets.report(name, "variant set name " + problem);
+    } else if (name == spec.variant_set) {
+      spec.variants = variant_set_variants(sets, name, files, path, spec.scale);
+    }
+  }
+  sets.finish();
+  if (!spec.variant_set.empty() && std::find(set_names.begin(), set_names.end(), spec.variant_set) == set_names.end()) {
+    std::string message = "unknown variant set '" + spec.variant_set + "'";
+    if (const auto m = config::closest_match(spec.variant_set, set_names); !m.empty()) message += "; did you mean '" + m + "'?";
+    std::string known;
+    for (const auto& n : set_names) known += (known.empty() ? "" : ", ") + n;
+    ex.report("variant_set", message + " (known: " + (known.empty() ? std::string("none") : known) + ")");
+  }
+  if (!spec.variant_set.empty()) spec.name += "-" + spec.variant_set;
   for (const auto& [name, value] : variant_overrides) {
     // The value is read as YAML, as any override's: a list of key=value strings.
     auto one = config::Document::from_string("value: " + value, "override 'experiment.variants." + name + "'");
@@ -156,6 +250,7 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
 
   spec.base_overrides = scale_overrides;
   spec.base_overrides.insert(spec.base_overrides.end(), run_overrides.begin(), run_overrides.end());
+  spec.command_overrides = run_overrides;
   // Every run's config is read (and validated) now; all problems are reported together.
   std::vector<config::Issue> issues;
   for (const auto& v : spec.variants) {
@@ -165,7 +260,7 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
         for (const auto& o : v.overrides) run_doc.set(o);
         run_doc.set("train.seed=" + std::to_string(seed));
         run_doc.set("name=" + spec.name + "/" + v.name + "/seed" + std::to_string(seed));
-        spec.runs.emplace_back(v.name, read_run_config(run_doc, {"experiment"}));
+        spec.runs.emplace_back(v.name, read_run_config(run_doc, {"experiment", "tune"}));
       } catch (const config::ConfigError& e) {
         for (auto i : e.issues()) {
           i.message = "variant '" + v.name + "': " + i.message;

@@ -10,7 +10,13 @@
 //     scales: {quick: [train.steps=800], paper: [data.window=224, ...]}
 //     variants: {ais: [model.head.name=ais], direct: [model.head.name=direct]}
 //     baselines: [slerp, spline]        # classical baselines evaluated on the same sets
+//     variant_sets:                     # other variants, chosen with `variants=tuned`
+//       tuned: [../results/tune_x-{scale}-tune/best.yaml]   # their experiment.variants
 //   data: ... model: ... schedule: ... train: ... eval: ...
+//   tune: ...                           # the search space of `ais tune` (train/tune.h)
+//
+// An override that names a .yaml file (no '=') is an override file: a mapping `key.path: value`,
+// each entry applied as `key.path=value` (e.g. the best.yaml that `ais tune` writes).
 
 #include <array>
 #include <functional>
@@ -41,10 +47,22 @@ struct ExperimentSpec {
   /// The resolved config of every (variant, seed), in order.
   std::vector<std::pair<std::string, RunConfig>> runs;  ///< (variant name, config)
   std::vector<std::string> base_overrides;               ///< scale + command-line overrides
+  /// The command line's run overrides alone (override files expanded; no experiment.*, tune.*).
+  std::vector<std::string> command_overrides;
+  /// The chosen experiment.variant_sets entry ("" = experiment.variants); the runs' experiment
+  /// name is then NAME-SET, so that they never share run directories with the default set's.
+  std::string variant_set;
 };
 
-/// Reads an experiment file; `overrides` are "a.b=value" (and "scale=NAME"). Every variant's
-/// config is validated here, so a mistake fails before any training starts.
+/// The entries of an override file (a YAML mapping `key.path: value`), each as "key.path=value".
+std::vector<std::string> read_override_file(const std::string& path);
+/// `overrides` with each override file (an argument without '=' that ends in .yaml or .yml)
+/// replaced by its entries, in place.
+std::vector<std::string> expand_override_files(const std::vector<std::string>& overrides);
+
+/// Reads an experiment file; `overrides` are "a.b=value", "scale=NAME", "variants=SET" and
+/// override files. Every variant's config is validated here, so a mistake fails before any
+/// training starts.
 ExperimentSpec read_experiment(const std::string& path, const std::vector<std::string>& overrides = {});
 
 /// One evaluation set: the whole test clips (root-relative, normalised) with their keyposes.
