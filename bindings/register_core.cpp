@@ -5,6 +5,7 @@
 #include "aislib/config/reader.h"
 #include "aislib/core/error.h"
 #include "aislib/core/logging.h"
+#include "aislib/core/provenance.h"
 #include "aislib/models/checkpoint.h"
 #include "common.h"
 #include "register.h"
@@ -131,6 +132,23 @@ void register_core(py::module_& m) {
         return std::string(names[static_cast<int>(core::log_level())]);
       },
       "The current log level.");
+
+  // Provenance lines of results files (the same as `ais run` writes), for Python-written ones.
+  py::class_<core::Provenance>(m, "Provenance", "Where a results file comes from.")
+      .def_readwrite("command", &core::Provenance::command)
+      .def_readwrite("revision", &core::Provenance::revision)
+      .def_readwrite("started", &core::Provenance::started)
+      .def_readwrite("machine_start", &core::Provenance::machine_start)
+      .def_readwrite("load_end", &core::Provenance::load_end)
+      .def_readwrite("wall_seconds", &core::Provenance::wall_seconds);
+  m.def("start_provenance", &core::start_provenance, py::arg("command"),
+        "A Provenance for a job starting now: revision, time and machine filled in.");
+  m.def("provenance_lines", &core::provenance_lines, py::arg("provenance"), py::arg("prefix") = "- ",
+        "The provenance as lines `prefix key: value`: written by, revision, started, wall time, "
+        "machine.");
+  m.def(
+      "load_average", [] { return core::machine_info().load1; },
+      "The 1-minute load average (-1 when unknown), for Provenance.load_end.");
 }
 
 }  // namespace aislib::bindings

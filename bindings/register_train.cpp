@@ -1,5 +1,6 @@
 // aislib.train: run configs, training data and batches, the loss, the C++ trainer and the
-// experiment runner, with a Python callback per logged step.
+// experiment runner, with a Python callback per logged step; the `tune:` block of an experiment
+// (the search itself is python/aislib/tune.py, on Optuna).
 
 #include <filesystem>
 
@@ -9,6 +10,7 @@
 #include "aislib/train/loss.h"
 #include "aislib/train/pipeline.h"
 #include "aislib/train/trainer.h"
+#include "aislib/train/tune.h"
 #include "common.h"
 #include "py_model.h"
 #include "register.h"
@@ -139,6 +141,15 @@ py::dict experiment_result(const tr::ExperimentResult& r) {
   return d;
 }
 
+const tr::TuneStudy& study_of(const tr::TuneSpec& spec, const std::string& variant) {
+  for (const auto& s : spec.studies) {
+    if (s.variant == variant) return s;
+  }
+  std::string known;
+  for (const auto& s : spec.studies) known += (known.empty() ? "" : ", ") + s.variant;
+  raise(PyExc_ValueError, "argument 'variant': '" + variant + "' is not tuned (tuned: " + known + ")");
+}
+
 /// The loss module with its sigma exposed as a torch.nn.Parameter.
 struct PyLoss {
   tr::PoseLoss loss{nullptr};
@@ -175,6 +186,59 @@ void register_train(py::module_& root) {
       "The runs of an experiment file as `ais run` expands them: [(variant, RunConfig)] in order, one "
       "per variant and seed, after overrides ('scale=medium', 'experiment.seeds=[0,1]', "
       "'train.steps=50'). Every run's config is validated (aislib.ConfigError lists every problem).");
+
+  py::class_<tr::TuneParam>(m, "TuneParam", "One dimension of a search space (tune.space).")
+      .def_readonly("key", &tr::TuneParam::key, "the run config key, e.g. train.optim.lr")
+      .def_readonly("type", &tr::TuneParam::type, "float | int | categorical")
+      .def_readonly("low", &tr::TuneParam::low)
+      .def_readonly("high", &tr::TuneParam::high)
+      .def_readonly("log", &tr::TuneParam::log)
+      .def_readonly("step", &tr::TuneParam::step, "0: no grid (float) / 1 (int)")
+      .def_readonly("choices", &tr::TuneParam::choices, "categorical: each choice as YAML text")
+      .def("__repr__", [](const tr::TuneParam& p) { return "TuneParam('" + p.key + "', " + p.type + ")"; });
+  py::class_<tr::TuneStudy>(m, "TuneStudy", "The search over one variant of the experiment.")
+      .def_readonly("variant", &tr::TuneStudy::variant)
+      .def_readonly("overrides", &tr::TuneStudy::overrides, "the variant's own overrides")
+      .def_readonly("space", &tr::TuneStudy::space);
+  py::class_<tr::TuneSpec>(m, "TuneSpec", "An experiment file's validated `tune:` block (docs/tuning.md).")
+      .def_property_readonly("name", [](const tr::TuneSpec& s) { return s.experiment.name; })
+      .def_property_readonly("scale", [](const tr::TuneSpec& s) { return s.experiment.scale; })
+      .def_property_readonly("source", [](const tr::TuneSpec& s) { return s.experiment.source; })
+      .def_readonly("trials", &tr::TuneSpec::trials)
+      .def_readonly("seed", &tr::TuneSpec::seed, "train.seed of every trial")
+      .def_readonly("metric", &tr::TuneSpec::metric)
+      .def_readonly("direction", &tr::TuneSpec::direction)
+      .def_readonly("sampler", &tr::TuneSpec::sampler)
+      .def_readonly("sampler_seed", &tr::TuneSpec::sampler_seed)
+      .def_readonly("sampler_startup_trials", &tr::TuneSpec::sampler_startup_trials)
+      .def_readonly("pruner", &tr::TuneSpec::pruner)
+      .def_readonly("pruner_startup_trials", &tr::TuneSpec::pruner_startup_trials)
+      .def_readonly("pruner_warmup_steps", &tr::TuneSpec::pruner_warmup_steps)
+      .def_readonly("studies", &tr::TuneSpec::studies)
+      .def(
+          "trial_overrides",
+          [](const tr::TuneSpec& s, const std::string& variant, const std::vector<std::string>& params) {
+            return tr::tune_trial_overrides(s, study_of(s, variant), params);
+          },
+          py::arg("variant"), py::arg("params"),
+          "The overrides of a trial after the experiment's base ones (what best.yaml lists for "
+          "the variant): the command line's, the variant's, train.val_metric, then params "
+          "['key=value', ...].")
+      .def(
+          "trial_config",
+          [](const tr::TuneSpec& s, const std::string& variant, const std::vector<std::string>& params,
+             const std::string& name) { return tr::tune_trial_config(s, study_of(s, variant), params, name); },
+          py::arg("variant"), py::arg("params"), py::arg("name"),
+          "The validated RunConfig of a trial (train.seed = seed), named `name`.");
+  m.def(
+      "read_tune",
+      [](const std::string& path, const py::object& overrides) {
+        return tr::read_tune(path, overrides_from_python(overrides));
+      },
+      py::arg("path"), py::arg("overrides") = py::none(),
+      "An experiment file's `tune:` block, validated with every problem at once "
+      "(aislib.ConfigError): overrides as for experiment_runs, plus 'tune.a.b=value' and "
+      "override files (best.yaml).");
 
   py::class_<tr::PreparedData>(m, "PreparedData",
                                "Clips with one rig, a normaliser fitted on the training clips "

@@ -7,6 +7,7 @@
 # benchmark's random schedule (variants "<row>@lafan1"); CondMDI is not run there (as in the paper).
 #   ais run experiments/table_sota.yaml scale=quick     # ~15-20 min on 2 shared cores
 #   ais run experiments/table_sota.yaml scale=paper --jobs 4
+#   ais run experiments/table_sota.yaml variants=tuned  # with the tuned configurations (docs/tuning.md)
 # Model sizes per scale: docs/baselines.md (the same values as model_*_{quick,paper}.yaml).
 defaults: base.yaml
 experiment:
@@ -51,6 +52,10 @@ experiment:
                   data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
                   schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
   baselines: [slerp, spline]
+  # `variants=tuned`: the four keyframe-set rows with the configurations `ais tune` found
+  # (tune_sota.yaml, tune_ais.yaml; the paper's fair-tuning protocol, docs/tuning.md).
+  variant_sets:
+    tuned: ["../results/tune_sota-{scale}-tune/best.yaml", "../results/tune_ais-{scale}-tune/best.yaml"]
   # The paper's claim (SOTA table), checked by a paired bootstrap over seeds x held-out sequences.
   claims:
     ais_beats_sota:

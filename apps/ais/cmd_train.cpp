@@ -18,19 +18,12 @@
 #include "aislib/train/experiment.h"
 #include "aislib/train/trainer.h"
 #include "commands.h"
+#include "self_path.h"
 
 namespace fs = std::filesystem;
 
 namespace ais {
 namespace {
-
-std::string self_path() {
-  char buf[PATH_MAX];
-  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof(buf) - 1);
-  if (n <= 0) return "";
-  buf[n] = 0;
-  return buf;
-}
 
 struct TrainArgs {
   std::string config;

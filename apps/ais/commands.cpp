@@ -1,5 +1,10 @@
 #include "commands.h"
 
+#include <limits.h>
+#include <unistd.h>
+
+#include "self_path.h"
+
 namespace ais {
 namespace {
 std::string& stored_command_line() {
@@ -25,6 +30,18 @@ void set_command_line(int argc, char** argv) {
 
 const std::string& command_line() { return stored_command_line(); }
 
+std::string self_path() {
+  char buf[PATH_MAX];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof(buf) - 1);
+  if (n <= 0) return "";
+  buf[n] = 0;
+  return buf;
+}
+
+// Declared here rather than in commands.h: cmd_tune.cpp came later, and every cmd_*.cpp includes
+// commands.h (each a ~40 s torch compile on 2 cores).
+void register_tune(CLI::App& app);
+
 void register_commands(CLI::App& app) {
   register_inspect(app);
   register_schedule(app);
@@ -34,5 +51,6 @@ void register_commands(CLI::App& app) {
   register_eval(app);
   register_infer(app);
   register_plot(app);
+  register_tune(app);
 }
 }  // namespace ais

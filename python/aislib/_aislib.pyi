@@ -53,9 +53,51 @@ class ParseError(Error, ValueError):
     """
     ...
 
+class Provenance:
+    """
+    Where a results file comes from.
+    """
+    def __init__(*args: Any, **kwargs: Any) -> Any: ...
+    @property
+    def command(self) -> str:
+        ...
+    @command.setter
+    def command(self, value: str) -> None: ...
+    @property
+    def load_end(self) -> float:
+        ...
+    @load_end.setter
+    def load_end(self, value: float) -> None: ...
+    @property
+    def machine_start(self) -> str:
+        ...
+    @machine_start.setter
+    def machine_start(self, value: str) -> None: ...
+    @property
+    def revision(self) -> str:
+        ...
+    @revision.setter
+    def revision(self, value: str) -> None: ...
+    @property
+    def started(self) -> str:
+        ...
+    @started.setter
+    def started(self, value: str) -> None: ...
+    @property
+    def wall_seconds(self) -> float:
+        ...
+    @wall_seconds.setter
+    def wall_seconds(self, value: float) -> None: ...
+
 class UsageError(Error, ValueError):
     """
     Invalid arguments (the CLI's exit code 2).
+    """
+    ...
+
+def load_average() -> float:
+    """
+    The 1-minute load average (-1 when unknown), for Provenance.load_end.
     """
     ...
 
@@ -65,8 +107,20 @@ def log_level() -> str:
     """
     ...
 
+def provenance_lines(provenance: aislib.Provenance, prefix: str = ...) -> str:
+    """
+    The provenance as lines `prefix key: value`: written by, revision, started, wall time, machine.
+    """
+    ...
+
 def set_log_level(level: str) -> None:
     """
     Sets aislib's log level: trace, debug, info, warn, error or off (default: the AISLIB_LOG environment variable, else info).
+    """
+    ...
+
+def start_provenance(command: str) -> aislib.Provenance:
+    """
+    A Provenance for a job starting now: revision, time and machine filled in.
     """
     ...

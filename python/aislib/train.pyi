@@ -123,6 +123,126 @@ class RunConfig:
         """
         ...
 
+class TuneParam:
+    """
+    One dimension of a search space (tune.space).
+    """
+    def __init__(*args: Any, **kwargs: Any) -> Any: ...
+    def __repr__(self) -> str:
+        ...
+    @property
+    def choices(self) -> List[str]:
+        """
+        categorical: each choice as YAML text
+        """
+        ...
+    @property
+    def high(self) -> float:
+        ...
+    @property
+    def key(self) -> str:
+        """
+        the run config key, e.g. train.optim.lr
+        """
+        ...
+    @property
+    def log(self) -> bool:
+        ...
+    @property
+    def low(self) -> float:
+        ...
+    @property
+    def step(self) -> float:
+        """
+        0: no grid (float) / 1 (int)
+        """
+        ...
+    @property
+    def type(self) -> str:
+        """
+        float | int | categorical
+        """
+        ...
+
+class TuneSpec:
+    """
+    An experiment file's validated `tune:` block (docs/tuning.md).
+    """
+    def __init__(*args: Any, **kwargs: Any) -> Any: ...
+    @property
+    def direction(self) -> str:
+        ...
+    @property
+    def metric(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def pruner(self) -> str:
+        ...
+    @property
+    def pruner_startup_trials(self) -> int:
+        ...
+    @property
+    def pruner_warmup_steps(self) -> int:
+        ...
+    @property
+    def sampler(self) -> str:
+        ...
+    @property
+    def sampler_seed(self) -> int:
+        ...
+    @property
+    def sampler_startup_trials(self) -> int:
+        ...
+    @property
+    def scale(self) -> str:
+        ...
+    @property
+    def seed(self) -> int:
+        """
+        train.seed of every trial
+        """
+        ...
+    @property
+    def source(self) -> str:
+        ...
+    @property
+    def studies(self) -> List[aislib.train.TuneStudy]:
+        ...
+    def trial_config(self, variant: str, params: List[str], name: str) -> aislib.train.RunConfig:
+        """
+        The validated RunConfig of a trial (train.seed = seed), named `name`.
+        """
+        ...
+    def trial_overrides(self, variant: str, params: List[str]) -> List[str]:
+        """
+        The overrides of a trial after the experiment's base ones (what best.yaml lists for the variant): the command line's, the variant's, train.val_metric, then params ['key=value', ...].
+        """
+        ...
+    @property
+    def trials(self) -> int:
+        ...
+
+class TuneStudy:
+    """
+    The search over one variant of the experiment.
+    """
+    def __init__(*args: Any, **kwargs: Any) -> Any: ...
+    @property
+    def overrides(self) -> List[str]:
+        """
+        the variant's own overrides
+        """
+        ...
+    @property
+    def space(self) -> List[aislib.train.TuneParam]:
+        ...
+    @property
+    def variant(self) -> str:
+        ...
+
 def build_eval_sets(config: object, data: aislib.train.PreparedData) -> List[aislib.train.EvalSetData]:
     """
     The Algo, Rand and Prod sets of the test clips as the experiment runner builds them.
@@ -148,6 +268,12 @@ def load_training_data(config: object) -> aislib.train.PreparedData:
     ...
 
 def prepare_data(clips: List[aislib.rig.Clip], test_fraction: float = ..., test_pattern: str = ..., val_fraction: float = ..., split_seed: int = ..., window: int = ...) -> aislib.train.PreparedData:
+    ...
+
+def read_tune(path: str, overrides: object = ...) -> aislib.train.TuneSpec:
+    """
+    An experiment file's `tune:` block, validated with every problem at once (aislib.ConfigError): overrides as for experiment_runs, plus 'tune.a.b=value' and override files (best.yaml).
+    """
     ...
 
 def run_config(config: object, overrides: object = ...) -> aislib.train.RunConfig:

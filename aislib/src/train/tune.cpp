@@ -27,7 +27,8 @@ std::string reserved_key_problem(const std::string& key) {
   if (first == "experiment" || first == "tune" || first == "name" || first == "defaults") {
     return "not a run config key: '" + first + "' belongs to the experiment file";
   }
-  if (key == "train.seed") return "every trial trains with the same seed (tune.seed), it is not searched";
+  if (key == "train.seed")
+    return "every trial trains with the same seed (tune.seed), it is not searched";
   if (key == "train.val_metric") return "the objective sets it (tune.objective.metric)";
   return "";
 }
@@ -70,7 +71,8 @@ ParamAt read_param(Section parent, const std::string& key, const config::Diagnos
   if (p.type == "float" || p.type == "int") {
     const bool is_int = p.type == "int";
     for (const char* bound : {"low", "high"}) {
-      if (!s.has(bound)) s.report(bound, std::string("missing: the ") + bound + " end of the range");
+      if (!s.has(bound))
+        s.report(bound, std::string("missing: the ") + bound + " end of the range");
     }
     p.low = is_int ? static_cast<double>(s.integer("low", 0)) : s.number("low", 0);
     p.high = is_int ? static_cast<double>(s.integer("high", 0)) : s.number("high", 0);
@@ -97,7 +99,8 @@ ParamAt read_param(Section parent, const std::string& key, const config::Diagnos
       s.report("choices", "empty: give at least one value");
     }
     for (size_t i = 0; i < p.choices.size(); ++i) {
-      if (std::find(p.choices.begin(), p.choices.begin() + i, p.choices[i]) != p.choices.begin() + i) {
+      if (std::find(p.choices.begin(), p.choices.begin() + i, p.choices[i]) !=
+          p.choices.begin() + i) {
         s.report("choices", "'" + p.choices[i] + "' is listed twice");
       }
     }
@@ -119,14 +122,17 @@ std::vector<ParamAt> read_space(Section space, const config::Diagnostics& diag) 
 /// The values a parameter is checked with: the ends of its range, or every choice.
 std::vector<std::string> probe_values(const TuneParam& p) {
   if (p.type == "categorical") return p.choices;
-  if (p.type == "int") return {fmt::format("{}", static_cast<int64_t>(p.low)), fmt::format("{}", static_cast<int64_t>(p.high))};
+  if (p.type == "int")
+    return {fmt::format("{}", static_cast<int64_t>(p.low)),
+            fmt::format("{}", static_cast<int64_t>(p.high))};
   return {fmt::format("{:.17g}", p.low), fmt::format("{:.17g}", p.high)};
 }
 
 /// Checks each parameter against the run config of each study it belongs to: the problems a
 /// value gives, said once for all the values (and variants) that give it.
-void check_against_run_configs(const std::string& path, const TuneSpec& spec,
-                               const std::vector<std::pair<ParamAt, std::vector<std::string>>>& params) {
+void check_against_run_configs(
+    const std::string& path, const TuneSpec& spec,
+    const std::vector<std::pair<ParamAt, std::vector<std::string>>>& params) {
   const auto& studies = spec.studies;
   for (const auto& [at, variants] : params) {
     if (!at.valid || variants.empty()) continue;
@@ -134,12 +140,14 @@ void check_against_run_configs(const std::string& path, const TuneSpec& spec,
     // message -> the (variant, value) pairs that give it
     std::map<std::string, std::vector<std::pair<std::string, std::string>>> found;
     for (const auto& variant : variants) {
-      const auto study = std::find_if(studies.begin(), studies.end(), [&](const TuneStudy& s) { return s.variant == variant; });
+      const auto study = std::find_if(studies.begin(), studies.end(),
+                                      [&](const TuneStudy& s) { return s.variant == variant; });
       if (study == studies.end()) continue;
       for (const auto& value : values) {
         auto doc = load_document(path, spec.experiment.base_overrides);
         try {
-          for (const auto& o : tune_trial_overrides(spec, *study, {at.param.key + "=" + value})) doc.set(o);
+          for (const auto& o : tune_trial_overrides(spec, *study, {at.param.key + "=" + value}))
+            doc.set(o);
           read_run_config(doc, {"experiment", "tune"});
         } catch (const config::ConfigError& e) {
           for (const auto& issue : e.issues()) {
@@ -154,11 +162,15 @@ void check_against_run_configs(const std::string& path, const TuneSpec& spec,
     for (const auto& [message, where] : found) {
       std::vector<std::string> which_values, which_variants;
       for (const auto& [variant, value] : where) {
-        if (std::find(which_values.begin(), which_values.end(), value) == which_values.end()) which_values.push_back(value);
-        if (std::find(which_variants.begin(), which_variants.end(), variant) == which_variants.end()) which_variants.push_back(variant);
+        if (std::find(which_values.begin(), which_values.end(), value) == which_values.end())
+          which_values.push_back(value);
+        if (std::find(which_variants.begin(), which_variants.end(), variant) ==
+            which_variants.end())
+          which_variants.push_back(variant);
       }
       std::string prefix;
-      if (which_variants.size() < variants.size()) prefix += "variant " + join(which_variants, "'") + ": ";
+      if (which_variants.size() < variants.size())
+        prefix += "variant " + join(which_variants, "'") + ": ";
       if (which_values.size() < values.size()) prefix += "with " + join(which_values, "'") + ": ";
       Section parent = at.parent;
       parent.report(at.param.key, prefix + message);
@@ -186,24 +198,33 @@ TuneSpec read_tune(const std::string& path, const std::vector<std::string>& over
   const auto doc = load_document(path, tune_overrides);
   config::Diagnostics diag;
   auto root = doc.root(diag);
-  if (!root.has("tune")) root.report("tune", "missing: the experiment has no search space (docs/tuning.md)");
+  if (!root.has("tune"))
+    root.report("tune", "missing: the experiment has no search space (docs/tuning.md)");
   auto t = root.section("tune");
   spec.trials = t.integer("trials", spec.trials, Bounds<int64_t>::at_least(1));
-  const int64_t first_seed = experiment_ok && !spec.experiment.seeds.empty() ? static_cast<int64_t>(spec.experiment.seeds.front()) : 0;
+  const int64_t first_seed = experiment_ok && !spec.experiment.seeds.empty()
+                                 ? static_cast<int64_t>(spec.experiment.seeds.front())
+                                 : 0;
   spec.seed = static_cast<uint64_t>(t.integer("seed", first_seed, Bounds<int64_t>::at_least(0)));
   auto objective = t.section("objective");
-  spec.metric = objective.choice("metric", spec.metric, {"stl1", "lafan1_l2p"}, "validation metric");
-  spec.direction = objective.choice("direction", spec.direction, {"minimize", "maximize"}, "direction");
+  spec.metric =
+      objective.choice("metric", spec.metric, {"stl1", "lafan1_l2p"}, "validation metric");
+  spec.direction =
+      objective.choice("direction", spec.direction, {"minimize", "maximize"}, "direction");
   objective.finish();
   auto sampler = t.section("sampler");
   spec.sampler = sampler.choice("name", spec.sampler, {"tpe", "random"}, "sampler");
-  spec.sampler_seed = static_cast<uint64_t>(sampler.integer("seed", 0, Bounds<int64_t>::at_least(0)));
-  spec.sampler_startup_trials = sampler.integer("startup_trials", spec.sampler_startup_trials, Bounds<int64_t>::at_least(0));
+  spec.sampler_seed =
+      static_cast<uint64_t>(sampler.integer("seed", 0, Bounds<int64_t>::at_least(0)));
+  spec.sampler_startup_trials =
+      sampler.integer("startup_trials", spec.sampler_startup_trials, Bounds<int64_t>::at_least(0));
   sampler.finish();
   auto pruner = t.section("pruner");
   spec.pruner = pruner.choice("name", spec.pruner, {"median", "none"}, "pruner");
-  spec.pruner_startup_trials = pruner.integer("startup_trials", spec.pruner_startup_trials, Bounds<int64_t>::at_least(0));
-  spec.pruner_warmup_steps = pruner.integer("warmup_steps", spec.pruner_warmup_steps, Bounds<int64_t>::at_least(0));
+  spec.pruner_startup_trials =
+      pruner.integer("startup_trials", spec.pruner_startup_trials, Bounds<int64_t>::at_least(0));
+  spec.pruner_warmup_steps =
+      pruner.integer("warmup_steps", spec.pruner_warmup_steps, Bounds<int64_t>::at_least(0));
   pruner.finish();
   const auto common = read_space(t.section("space"), diag);
   std::vector<std::string> known_variants;
@@ -211,9 +232,11 @@ TuneSpec read_tune(const std::string& path, const std::vector<std::string>& over
   auto variants = t.section("variants");
   std::vector<std::pair<std::string, std::vector<ParamAt>>> own;
   for (const auto& name : variants.keys()) {
-    if (experiment_ok && std::find(known_variants.begin(), known_variants.end(), name) == known_variants.end()) {
+    if (experiment_ok &&
+        std::find(known_variants.begin(), known_variants.end(), name) == known_variants.end()) {
       std::string message = "unknown variant '" + name + "'";
-      if (const auto m = config::closest_match(name, known_variants); !m.empty()) message += "; did you mean '" + m + "'?";
+      if (const auto m = config::closest_match(name, known_variants); !m.empty())
+        message += "; did you mean '" + m + "'?";
       variants.report(name, message + " (known: " + join(known_variants) + ")");
     }
     own.emplace_back(name, read_space(variants.section(name), diag));
@@ -228,7 +251,8 @@ TuneSpec read_tune(const std::string& path, const std::vector<std::string>& over
     TuneStudy study{v.name, v.overrides, {}};
     for (const auto& p : common) study.space.push_back(p.param);
     for (const auto& p : variant_space ? *variant_space : std::vector<ParamAt>{}) {
-      auto same = std::find_if(study.space.begin(), study.space.end(), [&](const TuneParam& q) { return q.key == p.param.key; });
+      auto same = std::find_if(study.space.begin(), study.space.end(),
+                               [&](const TuneParam& q) { return q.key == p.param.key; });
       if (same != study.space.end()) {
         *same = p.param;  // the variant's own range wins
       } else {
@@ -236,13 +260,16 @@ TuneSpec read_tune(const std::string& path, const std::vector<std::string>& over
       }
       to_check.push_back({p, {v.name}});
     }
-    if (study.space.empty()) t.report(variant_space ? "variants" : "space", "variant '" + v.name + "' has an empty search space");
+    if (study.space.empty())
+      t.report(variant_space ? "variants" : "space",
+               "variant '" + v.name + "' has an empty search space");
     tuned.push_back(v.name);
     spec.studies.push_back(std::move(study));
   };
   if (experiment_ok) {
     for (const auto& [name, space] : own) {
-      const auto v = std::find_if(spec.experiment.variants.begin(), spec.experiment.variants.end(), [&](const Variant& x) { return x.name == name; });
+      const auto v = std::find_if(spec.experiment.variants.begin(), spec.experiment.variants.end(),
+                                  [&](const Variant& x) { return x.name == name; });
       if (v != spec.experiment.variants.end()) add_study(*v, &space);
     }
     if (own.empty()) {
@@ -252,7 +279,9 @@ TuneSpec read_tune(const std::string& path, const std::vector<std::string>& over
     check_against_run_configs(path, spec, to_check);
   }
   for (const auto& issue : diag.issues()) {
-    if (std::none_of(issues.begin(), issues.end(), [&](const config::Issue& x) { return x.path == issue.path && x.message == issue.message; })) {
+    if (std::none_of(issues.begin(), issues.end(), [&](const config::Issue& x) {
+          return x.path == issue.path && x.message == issue.message;
+        })) {
       issues.push_back(issue);
     }
   }

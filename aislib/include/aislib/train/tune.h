@@ -30,8 +30,8 @@ struct TuneParam {
   std::string type;  ///< float | int | categorical
   double low = 0;    ///< float, int: the range [low, high]
   double high = 0;
-  bool log = false;  ///< sampled on a log scale (low > 0)
-  double step = 0;   ///< the grid of [low, high]; 0: none (float) or 1 (int)
+  bool log = false;                  ///< sampled on a log scale (low > 0)
+  double step = 0;                   ///< the grid of [low, high]; 0: none (float) or 1 (int)
   std::vector<std::string> choices;  ///< categorical: each choice as YAML text ("64", "[1, 2]")
 };
 
@@ -43,9 +43,9 @@ struct TuneStudy {
 };
 
 struct TuneSpec {
-  ExperimentSpec experiment;  ///< the experiment the block belongs to (its runs unused)
-  int64_t trials = 50;        ///< per study
-  uint64_t seed = 0;          ///< train.seed of every trial
+  ExperimentSpec experiment;    ///< the experiment the block belongs to (its runs unused)
+  int64_t trials = 50;          ///< per study
+  uint64_t seed = 0;            ///< train.seed of every trial
   std::string metric = "stl1";  ///< the trainer's validation metric: stl1 | lafan1_l2p
   std::string direction = "minimize";
   std::string sampler = "tpe";  ///< tpe | random
