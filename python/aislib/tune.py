@@ -16,10 +16,12 @@ or counted twice. Several drivers (on several nodes) may share a study through -
 """
 import argparse
 import ctypes
+import datetime
 import fcntl
 import json
 import os
 import pathlib
+import shutil
 import signal
 import socket
 import subprocess
@@ -33,6 +35,7 @@ import warnings
 HEARTBEAT_S = 10
 GRACE_S = 60
 POLL_S = 0.5
+CLAIM_CHECK_S = 2.0
 OWNER_ATTR = "aislib_owner"  # system attr: the driver that runs a trial (host, pid, start time)
 
 _EXIT_CODES = (("UsageError", 2), ("ParseError", 3), ("ConfigError", 4), ("DataError", 5),
@@ -141,6 +144,15 @@ def suggest(trial, param):
     return trial.suggest_categorical(param.key, list(param.choices))
 
 
+def default_ais() -> str:
+    """$AIS_BINARY, else the ais of the build this package lies in (build/python/aislib ->
+    build/apps/ais), else ais on PATH."""
+    if os.environ.get("AIS_BINARY"):
+        return os.environ["AIS_BINARY"]
+    built = pathlib.Path(__file__).resolve().parents[2] / "apps" / "ais"
+    return str(built) if built.is_file() else (shutil.which("ais") or "ais")
+
+
 class Search:
     """The studies of one tune spec in one storage, run by `jobs` worker threads each."""
 
@@ -160,7 +172,7 @@ class Search:
         self.quiet = quiet
         self.root = pathlib.Path(runs_dir) / spec.name / spec.scale / "tune"
         self.results_dir = pathlib.Path(results_dir)
-        self.ais = str(ais or os.environ.get("AIS_BINARY") or "ais")
+        self.ais = str(ais or default_ais())
         self.command = command or "python3 -m aislib.tune " + " ".join(sys.argv[1:])
         self.root.mkdir(parents=True, exist_ok=True)
         if storage is None:
@@ -227,7 +239,12 @@ class Search:
             if t._trial_id in self.claimed:
                 continue
             owner = t.system_attrs.get(OWNER_ATTR)
-            if not _owner_alive(owner) or t._trial_id in stale_by_heartbeat or owner is None:
+            if owner is None:
+                # Asked by a driver that died before it stamped the trial (or is stamping it now).
+                started = t.datetime_start or datetime.datetime.now()
+                if (datetime.datetime.now() - started).total_seconds() > GRACE_S:
+                    out.append(t)
+            elif not _owner_alive(owner) or t._trial_id in stale_by_heartbeat:
                 out.append(t)
         return out
 
@@ -236,16 +253,26 @@ class Search:
         self.storage.record_heartbeat(trial_id)
         self.claimed.add(trial_id)
 
+    def _claim_stale(self, trial_id: int) -> bool:
+        """Claims a dead driver's trial; False if another driver claimed it too and won. The
+        last claim written wins: each claimant reads the owner back a moment later, so two
+        drivers that restart together never both continue a trial."""
+        self._claim(trial_id)
+        time.sleep(CLAIM_CHECK_S)
+        if self.storage.get_trial(trial_id).system_attrs.get(OWNER_ATTR) == _me():
+            return True
+        self.claimed.discard(trial_id)
+        return False
+
     def next_trial(self, study, tuned):
         """(trial, overrides, run directory, resumed) of the next trial to run, or None when the
         study holds its number of trials and none is left to continue."""
         with self.lock:
             if self.stopping.is_set():
                 return None
-            stale = self._stale(study)
-            if stale:
-                self._claim(stale[0]._trial_id)
-                trial = self.optuna.trial.Trial(study, stale[0]._trial_id)
+            resumed = next((t for t in self._stale(study) if self._claim_stale(t._trial_id)), None)
+            if resumed is not None:
+                trial = self.optuna.trial.Trial(study, resumed._trial_id)
             elif len(self.storage.get_all_trials(study._study_id, deepcopy=False)) >= self.trials:
                 return None
             else:
@@ -259,7 +286,7 @@ class Search:
             run_dir = attrs.get("run_dir", str(self.root / tuned.variant / f"trial_{trial.number:04d}"))
             trial.set_user_attr("overrides", params)
             trial.set_user_attr("run_dir", run_dir)
-            return trial, params, run_dir, bool(stale)
+            return trial, params, run_dir, resumed is not None
 
     def run_trial(self, study, tuned, trial, params, run_dir, resumed):
         TrialState = self.optuna.trial.TrialState
@@ -502,7 +529,8 @@ def parse_args(argv):
     p.add_argument("--runs-dir", default="runs")
     p.add_argument("--results-dir", default="results")
     p.add_argument("--variant", action="append", default=None, help="only this variant (repeatable)")
-    p.add_argument("--ais", default=None, help="the ais binary (default: $AIS_BINARY, else ais on PATH)")
+    p.add_argument("--ais", default=None,
+                   help="the ais binary (default: $AIS_BINARY, else the build's, else ais on PATH)")
     p.add_argument("--command", default=None, help=argparse.SUPPRESS)  # ais tune's own command line
     p.add_argument("--quiet", "-q", action="store_true")
     return p.parse_args(argv)

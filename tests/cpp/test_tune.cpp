@@ -19,13 +19,14 @@ using namespace aislib;
 namespace {
 
 /// A two-variant experiment on the Quaternius curves with tiny models and a `tune:` block.
-std::string write_tuned(const std::string& dir, const std::string& tune) {
+std::string write_tuned(const std::string& dir, const std::string& tune,
+                        const std::string& experiment_extra = "") {
   const std::string exp = dir + "/tuned.yaml";
   std::ofstream(exp)
-      << "experiment:\n  name: tuned\n  seeds: [3]\n  scale: quick\n"
-         "  scales: {quick: [train.steps=4]}\n"
-         "  variants: {a: [model.head.name=ais], b: [model.head.name=direct]}\n"
-         "data:\n  source: files\n  paths: [" +
+      << "experiment:\n  name: tuned\n  seeds: [3]\n  scale: quick\n" + experiment_extra +
+             "  scales: {quick: [train.steps=4]}\n"
+             "  variants: {a: [model.head.name=ais], b: [model.head.name=direct]}\n"
+             "data:\n  source: files\n  paths: [" +
              testing::data_dir() +
              "/quaternius/Male_Casual]\n"
              "  window: 24\n  eval_window: 24\n  eval_stride: 24\n  test_fraction: 0.2\n"
@@ -153,5 +154,28 @@ TEST_CASE("an override file (best.yaml) sets the experiment's name, seeds and va
   CHECK(cfg.model.head.condmdi.multipliers == std::vector<int64_t>{1, 2});
   CHECK_THROWS_WITH(train::read_experiment(exp, {dir + "/missing.yaml"}),
                     Catch::Contains("does not exist"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("variants=SET takes the variants of best.yaml files written at the experiment's scale",
+          "[tune]") {
+  const auto dir = testing::temp_dir("aislib_tune", "variant_set");
+  const auto exp =
+      write_tuned(dir, kGoodTune, "  variant_sets: {tuned: [\"best-{scale}.yaml\"]}\n");
+  std::ofstream(dir + "/best-quick.yaml")
+      << "experiment.scale: quick\nexperiment.variants:\n"
+         "  b: [model.head.name=direct, train.optim.lr=0.0042]\n";
+  const auto spec = train::read_experiment(exp, {"variants=tuned"});
+  CHECK(spec.name == "tuned-tuned");
+  REQUIRE(spec.runs.size() == 1);
+  CHECK(spec.runs[0].first == "b");
+  CHECK(spec.runs[0].second.train.optim.lr == 0.0042);
+  std::ofstream(dir + "/best-quick.yaml")
+      << "experiment.scale: paper\nexperiment.variants: {b: []}\n";
+  CHECK_THROWS_WITH(train::read_experiment(exp, {"variants=tuned"}),
+                    Catch::Contains("written at scale paper, not quick"));
+  CHECK_THROWS_WITH(
+      train::read_experiment(exp, {"variants=tund"}),
+      Catch::Contains("unknown variant set 'tund'") && Catch::Contains("did you mean 'tuned'"));
   fs::remove_all(dir);
 }

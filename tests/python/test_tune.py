@@ -137,7 +137,12 @@ def test_search_resumes_after_sigkill_without_losing_or_repeating_a_trial(tmp_pa
     assert len(before) == 1 and before[0].state == optuna.trial.TrialState.RUNNING
     assert not (first / "done").exists(), "the trial finished before the driver was killed"
 
-    run_ais(*cmd[1:], timeout=600)
+    run_ais(*cmd[1:], timeout=600, env={"AISLIB_LOG": "info"})
+    # The killed driver's trainer saved a checkpoint on its way out (SIGTERM from the dying
+    # driver), and the next driver's trainer went on from it.
+    log = (first / "train.log").read_text()
+    assert "training interrupted at step" in log
+    assert "resuming" in log and "from step" in log
     after = load_study(runs).get_trials()
     assert sorted(t.number for t in after) == [0, 1, 2]
     assert all(t.state in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
