@@ -9,7 +9,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev libgloo-dev
   python3-numpy python3-pytest python3-dev
   python3-venv python3-wheel python3-setuptools   # docs/python.md's venv + pip routes (and their test)
-  python3-optuna python3-yaml                     # ais tune (docs/tuning.md)
+  python3-optuna python3-sqlalchemy python3-sklearn python3-yaml   # ais tune: study storage, fANOVA importances (docs/tuning.md)
   python3-matplotlib python3-nbclient python3-nbformat python3-ipykernel
   clang libfuzzer-14-dev blender
 )

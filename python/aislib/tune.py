@@ -452,7 +452,7 @@ def write_results(search: Search, studies: dict, provenance) -> pathlib.Path:
         md += [""]
         try:
             importances = optuna.importance.get_param_importances(study)
-        except (ValueError, RuntimeError) as e:
+        except (ValueError, RuntimeError, ImportError) as e:  # ImportError: no sklearn
             importances = None
             md += [f"Parameter importances: not available ({e}).", ""]
         if importances:

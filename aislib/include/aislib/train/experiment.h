@@ -11,7 +11,7 @@
 //     variants: {ais: [model.head.name=ais], direct: [model.head.name=direct]}
 //     baselines: [slerp, spline]        # classical baselines evaluated on the same sets
 //     variant_sets:                     # other variants, chosen with `variants=tuned`
-//       tuned: [../results/tune_x-{scale}-tune/best.yaml]   # their experiment.variants
+//       tuned: ["../results/tune_x-{scale}-tune/best.yaml"]  # their experiment.variants
 //   data: ... model: ... schedule: ... train: ... eval: ...
 //   tune: ...                           # the search space of `ais tune` (train/tune.h)
 //
