@@ -14,6 +14,7 @@ For each run directory (one with best.ckpt and config.yaml) and evaluation set, 
 """
 import argparse
 import collections
+import json
 import os
 import platform
 import subprocess
@@ -45,6 +46,12 @@ def head_stats(run, set_name):
         out = model.forward_batch(masked)
     between = (~masked.keymask) & masked.valid
     row = {"run": run, "set": set_name}
+    # Where the run comes from: ais run writes provenance.json into each run it trains.
+    prov_path = os.path.join(run, "provenance.json")
+    if os.path.exists(prov_path):
+        with open(prov_path) as f:
+            prov = json.load(f)
+        row["trained"] = f"{prov.get('git_revision', '?')[:10]}: `{prov.get('command', '?')}`"
     q = torch.tensor([0.01, 0.5, 0.99])
     for name in ("alpha", "beta"):
         t = getattr(out, name)
@@ -76,12 +83,21 @@ def fmt_q(values):
     return " / ".join(f"{x:.3f}" for x in values) if values else "–"
 
 
+def short(run):
+    """The run's last three path parts (experiment scale variant seed -> variant/seedN)."""
+    return "/".join(os.path.normpath(run).split(os.sep)[-2:])
+
+
 def markdown(rows):
-    lines = ["| run | set | alpha 1/50/99 % | beta 1/50/99 % | constant-alpha dims |",
-             "|---|---|---|---|---|"]
+    lines = ["Runs (revision they were trained at, and their command):", ""]
+    for r in rows:
+        if r["set"] == rows[0]["set"]:
+            lines.append(f"- {short(r['run'])}: {r.get('trained', 'no provenance.json')}")
+    lines += ["", "| run | set | alpha 1/50/99 % | beta 1/50/99 % | constant-alpha dims |",
+              "|---|---|---|---|---|"]
     for r in rows:
         const = f"{100 * r['constant_alpha']:.0f} %" if "constant_alpha" in r else "–"
-        lines.append(f"| {r['run']} | {r['set']} | {fmt_q(r.get('alpha'))} | {fmt_q(r.get('beta'))} | {const} |")
+        lines.append(f"| {short(r['run'])} | {r['set']} | {fmt_q(r.get('alpha'))} | {fmt_q(r.get('beta'))} | {const} |")
     lines += ["", "L1 per in-between frame (normalised pose space), model / linear interpolation, by gap:", "",
               "| run | set | " + " | ".join(f"gap {gap_label(lo, hi)}" for lo, hi in GAPS) + " |",
               "|---|---|" + "---|" * len(GAPS)]
@@ -90,7 +106,7 @@ def markdown(rows):
         for lo, hi in GAPS:
             g = r["gaps"].get(gap_label(lo, hi))
             cells.append(f"{g[0]:.3f} / {g[1]:.3f} ({g[2]})" if g else "–")
-        lines.append(f"| {r['run']} | {r['set']} | " + " | ".join(cells) + " |")
+        lines.append(f"| {short(r['run'])} | {r['set']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
