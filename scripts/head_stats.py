@@ -61,6 +61,10 @@ def head_stats(run, set_name):
         row[name] = torch.quantile(v.flatten()[:: max(1, v.numel() // 200000)], q).tolist()
         if name == "alpha":
             row["constant_alpha"] = (v.std(0) < 1e-3).float().mean().item()
+    eval_path = os.path.join(run, "eval.json")
+    if os.path.exists(eval_path):
+        with open(eval_path) as f:
+            row["stl1"] = json.load(f).get(set_name, {}).get("stl1")
     err_model = (out.p_pred - batch.target).abs().sum(-1)
     err_linear = (aislib.eval.linear(masked) - batch.target).abs().sum(-1)
     bins = collections.defaultdict(lambda: [0.0, 0.0, 0])
@@ -93,11 +97,12 @@ def markdown(rows):
     for r in rows:
         if r["set"] == rows[0]["set"]:
             lines.append(f"- {short(r['run'])}: {r.get('trained', 'no provenance.json')}")
-    lines += ["", "| run | set | alpha 1/50/99 % | beta 1/50/99 % | constant-alpha dims |",
-              "|---|---|---|---|---|"]
+    lines += ["", "| run | set | STL1 (eval.json) | alpha 1/50/99 % | beta 1/50/99 % | constant-alpha dims |",
+              "|---|---|---|---|---|---|"]
     for r in rows:
         const = f"{100 * r['constant_alpha']:.0f} %" if "constant_alpha" in r else "–"
-        lines.append(f"| {short(r['run'])} | {r['set']} | {fmt_q(r.get('alpha'))} | {fmt_q(r.get('beta'))} | {const} |")
+        stl1 = f"{r['stl1']:.3f}" if r.get("stl1") is not None else "–"
+        lines.append(f"| {short(r['run'])} | {r['set']} | {stl1} | {fmt_q(r.get('alpha'))} | {fmt_q(r.get('beta'))} | {const} |")
     lines += ["", "L1 per in-between frame (normalised pose space), model / linear interpolation, by gap:", "",
               "| run | set | " + " | ".join(f"gap {gap_label(lo, hi)}" for lo, hi in GAPS) + " |",
               "|---|---|" + "---|" * len(GAPS)]
