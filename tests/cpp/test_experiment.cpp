@@ -78,6 +78,25 @@ TEST_CASE("experiment.* overrides edit the experiment block", "[experiment]") {
       CHECK_THAT(what, Catch::Contains("did you mean 'seeds'"));
     }
   }
+  SECTION("a scale sets its own seeds; the command line still wins; no other experiment key in a scale") {
+    const auto scaled = write_sweep(testing::temp_dir("aislib_exp", "scale_seeds"));
+    std::string text = read_text(scaled);
+    const std::string from = "medium: [train.steps=6]";
+    text.replace(text.find(from), from.size(), "medium: [\"experiment.seeds=[3, 4]\", train.steps=6]");
+    std::ofstream(scaled) << text;
+    CHECK(train::read_experiment(scaled, {}).seeds == std::vector<uint64_t>{0});
+    auto spec = train::read_experiment(scaled, {"scale=medium"});
+    CHECK(spec.seeds == std::vector<uint64_t>{3, 4});
+    REQUIRE(spec.runs.size() == 4);
+    CHECK(spec.runs[1].second.train.seed == 4);
+    CHECK(spec.runs[1].second.train.steps == 6);
+    CHECK(train::read_experiment(scaled, {"scale=medium", "experiment.seeds=[7]"}).seeds ==
+          std::vector<uint64_t>{7});
+    text.replace(text.find("experiment.seeds"), 16, "experiment.name");
+    std::ofstream(scaled) << text;
+    CHECK_THROWS_WITH(train::read_experiment(scaled, {"scale=medium"}),
+                      Catch::Contains("experiment.scales.medium") && Catch::Contains("no other experiment key"));
+  }
   SECTION("a bad value in a variant override is reported") {
     CHECK_THROWS_WITH(train::read_experiment(exp, {"experiment.variants.a=[model.head.name=nope]"}),
                       Catch::Contains("variant 'a'") && Catch::Contains("nope"));

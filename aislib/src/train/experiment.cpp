@@ -169,15 +169,18 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
   auto ex = root.section("experiment");
   // name, scale and variant names become folders under --runs-dir and --results-dir.
   spec.name = config::path_component(ex, "name", fs::path(path).stem().string());
-  std::vector<std::string> seeds = ex.strings("seeds", {"0"});
-  spec.seeds.clear();
-  for (const auto& s : seeds) {
-    try {
-      spec.seeds.push_back(std::stoull(s));
-    } catch (const std::exception&) {
-      ex.report("seeds", "expected non-negative integers, got '" + s + "'");
+  const auto parse_seeds = [&spec](const std::vector<std::string>& seeds, config::Section& where, const std::string& key,
+                                   const std::string& what) {
+    spec.seeds.clear();
+    for (const auto& s : seeds) {
+      try {
+        spec.seeds.push_back(std::stoull(s));
+      } catch (const std::exception&) {
+        where.report(key, what + "expected non-negative integers, got '" + s + "'");
+      }
     }
-  }
+  };
+  parse_seeds(ex.strings("seeds", {"0"}), ex, "seeds", "");
   auto scales = ex.section("scales");
   std::vector<std::string> scale_names = scales.keys();
   spec.scale = ex.string("scale", scale_names.empty() ? "default" : scale_names.front());
@@ -188,6 +191,27 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
   for (const auto& name : scale_names) {
     auto list = scales.strings(name, {});
     if (name == spec.scale) scale_overrides = list;
+  }
+  // A scale may set its own seeds ("experiment.seeds=[0,1,2]" in its list: medium runs three, quick
+  // stays one); a seeds override on the command line still wins. No other experiment key belongs there.
+  const bool seeds_from_command_line = std::any_of(experiment_overrides.begin(), experiment_overrides.end(),
+                                                   [](const std::string& o) { return o.rfind("experiment.seeds=", 0) == 0; });
+  for (auto it = scale_overrides.begin(); it != scale_overrides.end();) {
+    if (it->rfind("experiment.", 0) != 0) {
+      ++it;
+      continue;
+    }
+    const std::string seeds_prefix = "experiment.seeds=";
+    if (it->rfind(seeds_prefix, 0) != 0) {
+      scales.report(spec.scale, "'" + *it + "': a scale may set experiment.seeds and no other experiment key");
+    } else if (!seeds_from_command_line) {
+      auto one = config::Document::from_string("value: " + it->substr(seeds_prefix.size()), "scale '" + spec.scale + "'");
+      config::Diagnostics value_diag;
+      const auto list = one.root(value_diag).strings("value", {});
+      value_diag.throw_if_any("scale '" + spec.scale + "' experiment.seeds");
+      parse_seeds(list, scales, spec.scale, "experiment.seeds: ");
+    }
+    it = scale_overrides.erase(it);
   }
   if (!scale_names.empty() && std::find(scale_names.begin(), scale_names.end(), spec.scale) == scale_names.end()) {
     std::string known;
