@@ -12,7 +12,7 @@ experiment:
     quick: []
     # >= 20 held-out clips (1.5 h of generated data, 10 % by clip); every run on one torch thread so
     # that --jobs 2 keeps both cores busy.
-    medium: [experiment.seeds=[0,1,2], data.generator.hours=1.5, data.test_fraction=0.1, model.encoder.bilstm.hidden=96,
+    medium: ["experiment.seeds=[0,1,2]", data.generator.hours=1.5, data.test_fraction=0.1, model.encoder.bilstm.hidden=96,
              model.head.mlp.width=96, train.steps=6000, train.val_every=500, train.threads=1]
     paper: [data.generator.hours=8.5, data.generator.pose_dim=596, data.window=224, data.eval_window=224,
             data.eval_stride=224, model.encoder.bilstm.hidden=256, model.head.mlp.width=256,

@@ -222,3 +222,22 @@ TEST_CASE("ais run checks the experiment's claims on per-sequence STL1 and repor
   CHECK(mean == Approx(algo.at("stl1").get<double>()).epsilon(1e-6));
   fs::remove_all(dir);
 }
+
+TEST_CASE("every shipped experiment file reads at every one of its scales", "[experiment]") {
+  const auto dir = fs::path(testing::source_dir()) / "experiments";
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    auto doc = config::Document::from_file(entry.path().string());
+    config::Diagnostics diag;
+    auto root = doc.root(diag);
+    const auto top = root.keys();
+    if (std::find(top.begin(), top.end(), "experiment") == top.end()) continue;
+    ++files;
+    for (const auto& scale : root.section("experiment").section("scales").keys()) {
+      INFO(entry.path().filename().string() << " scale=" << scale);
+      CHECK_NOTHROW(train::read_experiment(entry.path().string(), {"scale=" + scale}));
+    }
+  }
+  CHECK(files >= 6);
+}
