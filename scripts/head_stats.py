@@ -16,13 +16,12 @@ import argparse
 import collections
 import json
 import os
-import platform
-import subprocess
 import sys
 
 import torch
 
 import aislib
+from script_provenance import provenance
 
 GAPS = [(2, 4), (5, 9), (10, 19), (20, 39), (40, 10**9)]
 
@@ -115,16 +114,6 @@ def markdown(rows):
     return "\n".join(lines) + "\n"
 
 
-def provenance(argv):
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    git = lambda *a: subprocess.run(["git", "-C", root, *a], capture_output=True, text=True).stdout.strip()
-    rev = git("rev-parse", "HEAD") or "unknown"
-    if git("status", "--porcelain", "--untracked-files=no"):
-        rev += "-dirty"
-    return (f"- written by: `scripts/head_stats.py {' '.join(argv)}`\n- revision: {rev}\n"
-            f"- machine: {os.cpu_count()} cores, host {platform.node()}\n")
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="run directories (best.ckpt, config.yaml)")
@@ -138,7 +127,7 @@ def main():
     if args.markdown:
         with open(args.markdown, "w") as f:
             f.write("### head statistics\n\n<!-- written by scripts/head_stats.py: do not edit by hand -->\n"
-                    + provenance(sys.argv[1:]) + "\n" + text)
+                    + provenance("head_stats.py") + "\n" + text)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,8 @@ run config, prints the STL1 of
 and the share of in-between frame-dimensions that lie outside [min(p_prev, p_next), max(...)]
 (breakdowns, overshoots, anticipations: what only a synthesis path can reach).
 
-  PYTHONPATH=build/python scripts/interp_ceiling.py experiments/table_a_heads.yaml scale=medium
+  PYTHONPATH=build/python scripts/interp_ceiling.py experiments/table_a_heads.yaml scale=medium \
+      [--markdown results/interp_ceiling-medium.md]
 
 If the ceiling's STL1 is close to 0, the data has no motion outside the keys' range and a
 synthesis path cannot help: the paper's reason for the AIS layer is absent from that data.
@@ -20,6 +21,7 @@ import sys
 import torch
 
 import aislib
+from script_provenance import provenance
 
 
 def interpolation_ceiling(gt, keys):
@@ -40,15 +42,25 @@ def interpolation_ceiling(gt, keys):
 
 
 def main():
-    if len(sys.argv) < 2:
+    args = sys.argv[1:]
+    markdown = None
+    if "--markdown" in args:
+        i = args.index("--markdown")
+        if i + 1 >= len(args):
+            sys.exit("--markdown needs a file")
+        markdown = args[i + 1]
+        del args[i:i + 2]
+    if not args:
         sys.exit(__doc__)
-    path, overrides = sys.argv[1], sys.argv[2:]
+    torch.set_num_threads(1)
+    path, overrides = args[0], args[1:]
     # The data and evaluation sections are the same for every variant of the table files.
     _, config = aislib.train.experiment_runs(path, overrides)[0]
     data = aislib.train.load_training_data(config)
-    print(f"{path} {' '.join(sys.argv[2:])}: {len(data.test)} held-out clips")
-    print(f"{'set':6} {'frames':>7} {'linear STL1':>12} {'ceiling STL1':>13} {'ceiling/linear':>15} "
-          f"{'outside keys':>13}")
+    lines = [f"{len(data.test)} held-out clips of `{path} {' '.join(overrides)}`; STL1 is the mean over "
+             "sequences, on the normalised pose, over the in-between frames.", "",
+             "| set | sequences | frames | linear STL1 | ceiling STL1 | ceiling / linear | outside the keys' range |",
+             "|---|---|---|---|---|---|---|"]
     for s in aislib.train.build_eval_sets(config, data):
         lin = ceil = frames = 0.0
         outside = 0.0
@@ -61,8 +73,14 @@ def main():
             frames += seq.pose.shape[0]
             n += between
         k = len(s.sequences)
-        print(f"{s.name:6} {int(frames):7d} {lin / k:12.4f} {ceil / k:13.4f} {ceil / max(lin, 1e-12):15.3f} "
-              f"{outside / max(n, 1):13.3%}")
+        lines.append(f"| {s.name} | {k} | {int(frames)} | {lin / k:.4f} | {ceil / k:.4f} | "
+                     f"{ceil / max(lin, 1e-12):.3f} | {outside / max(n, 1):.1%} |")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if markdown:
+        with open(markdown, "w") as f:
+            f.write("### interpolation ceiling\n\n<!-- written by scripts/interp_ceiling.py: do not edit by hand -->\n"
+                    + provenance("interp_ceiling.py") + "\n" + text)
 
 
 if __name__ == "__main__":

@@ -213,3 +213,43 @@ TEST_CASE("the AIS interpolation prior starts at linear interpolation between th
   auto plain = models::build_model(c, schema);
   CHECK(!torch::allclose(plain->forward(batch).alpha.masked_select(between), w.masked_select(between), 0, 1e-2));
 }
+
+TEST_CASE("re-centring on the mean keypose: translating every key translates the prediction", "[recipe]") {
+  // With model.recentre, the network sees translation slots relative to the keyposes' mean, so a
+  // rigid shift of the keys shifts a direct head's prediction by exactly that shift. Without it
+  // the same shift changes what the network sees, and the prediction does not follow.
+  config::ModelConfig c;
+  c.encoder.bilstm.hidden = 8;
+  c.encoder.bilstm.layers = 1;
+  c.head.name = "direct";
+  c.head.mlp.width = 8;
+  rig::RigSchema schema({{"j", {{"rotate", rig::AttributeKind::kRotation}}},
+                         {"t", {{"translate", rig::AttributeKind::kTranslation}}}});
+  auto poses = torch::randn({2, 12, 9});
+  auto shift = torch::zeros({1, 1, 9});
+  shift.narrow(2, 6, 3).copy_(torch::tensor({5.0, -3.0, 2.0}).view({1, 1, 3}));
+  auto keymask = rig::keymask_from_indices({0, 4, 11}, 12).unsqueeze(0).repeat({2, 1});
+  const auto lengths = torch::tensor({12, 9}, torch::kLong);  // the second window is padded
+  auto batch = rig::make_masked_batch(poses, keymask, lengths);
+  auto moved = rig::make_masked_batch(poses + shift, keymask, lengths);
+  const auto valid = batch.valid.unsqueeze(2);
+  torch::NoGradGuard no_grad;
+  for (const bool recentre : {true, false}) {
+    INFO("recentre " << recentre);
+    c.recentre = recentre;
+    torch::manual_seed(1);
+    auto model = models::build_model(c, schema);
+    const auto a = model->forward(batch).p_pred;
+    const auto b = model->forward(moved).p_pred;
+    const auto want = torch::where(valid, a + shift, torch::zeros_like(a));
+    CHECK(torch::allclose(b, want, 1e-5, 1e-5) == recentre);
+    // Rotation slots never move, and the training path re-centres the target the same way.
+    if (recentre) {
+      CHECK(torch::allclose(b.narrow(2, 0, 6), a.narrow(2, 0, 6), 1e-5, 1e-5));
+      CHECK(torch::allclose(model->forward_train(moved, poses + shift).p_pred, b, 1e-5, 1e-5));
+    }
+  }
+  // The slots are the schema's translations, and a config key turns it on.
+  c.recentre = true;
+  CHECK(models::build_model(c, schema)->options.recentred() == std::vector<int64_t>{6, 7, 8});
+}

@@ -194,6 +194,7 @@ ModelConfig read_model_config(Section model, const ModelChoices& choices) {
 
   c.enforce_keyposes = model.boolean("enforce_keyposes", c.enforce_keyposes);
   c.time_features = model.boolean("time_features", c.time_features);
+  c.recentre = model.boolean("recentre", c.recentre);
   // These encoders read S0's last column as the mask and embed time themselves.
   if (c.time_features && (c.encoder.name == "delta_interpolator" || c.encoder.name == "citl")) {
     model.report("time_features", "only for encoders that read S0 as a plain feature sequence (bilstm, "
@@ -271,6 +272,7 @@ nlohmann::json to_json(const ModelConfig& c) {
         {"interpolation_prior", c.head.interpolation_prior}}},
       {"enforce_keyposes", c.enforce_keyposes},
       {"time_features", c.time_features},
+      {"recentre", c.recentre},
   };
 }
 

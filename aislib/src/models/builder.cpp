@@ -2,6 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+
 #include "aislib/models/mlp.h"
 #include "aislib/models/registry.h"
 #include "aislib/rig/clip.h"
@@ -84,6 +86,15 @@ Model build_model(const config::ModelConfig& config, const rig::RigSchema& schem
       head_options(config.head, encoder->output_dim(), layout));
   auto options = ModelOptions().enforce_keyposes(config.enforce_keyposes).time_features(config.time_features);
   if (normalizer != nullptr) options.interpolated(normalizer->constant_slots());
+  if (config.recentre) {
+    std::vector<int64_t> slots;
+    for (const auto& s : schema.slices()) {
+      if (s.kind != rig::AttributeKind::kTranslation) continue;
+      for (int i = 0; i < s.width; ++i) slots.push_back(s.offset + i);
+    }
+    std::sort(slots.begin(), slots.end());
+    options.recentred(slots);
+  }
   return Model(encoder, head, options);
 }
 

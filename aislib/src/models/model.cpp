@@ -24,6 +24,14 @@ torch::Tensor zero_padding(const torch::Tensor& t, const torch::Tensor& valid3) 
   return torch::where(valid3, t, torch::zeros_like(t));
 }
 
+/// The mean keypose of every window on `slots`, zero elsewhere: [B, 1, D].
+torch::Tensor keypose_centre(const rig::MaskedBatch& batch, const torch::Tensor& slots, int64_t d) {
+  const auto key = batch.keymask.unsqueeze(2).to(batch.p_prev.scalar_type());
+  auto keyposes = batch.p_prev.index_select(2, slots) * key;  // at a keypose p_prev is the keypose
+  auto mean = keyposes.sum(1, true) / key.sum(1, true).clamp_min(1.0);
+  return torch::zeros({batch.p_prev.size(0), 1, d}, batch.p_prev.options()).index_copy(2, slots, mean);
+}
+
 }  // namespace
 
 torch::Tensor with_time_features(const torch::Tensor& s0, const rig::MaskedBatch& batch) {
@@ -66,10 +74,29 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
     if (!problem.empty()) throw std::invalid_argument("interpolated " + problem);
     interpolated = torch::tensor(options.interpolated(), torch::kLong).to(batch.s0.device());
   }
-  auto s0 = interpolated.defined() ? batch.s0.index_fill(2, interpolated, 0.0) : batch.s0;
-  if (options.time_features()) s0 = with_time_features(s0, batch);
-  auto h = encoder->forward(s0, batch.lengths);
-  ModelOutput out = target ? head->forward_train(h, batch, *target) : head->forward(h, batch);
+  // Re-centring: the encoder and the head see a shifted batch; p_pred is shifted back below.
+  torch::Tensor centre, shifted_target;
+  rig::MaskedBatch seen = batch;
+  if (!options.recentred().empty()) {
+    const auto problem = rig::slot_list_problem(options.recentred(), d);
+    if (!problem.empty()) throw std::invalid_argument("recentred " + problem);
+    centre = keypose_centre(batch, torch::tensor(options.recentred(), torch::kLong).to(batch.s0.device()), d);
+    const auto key = batch.keymask.unsqueeze(2).to(centre.scalar_type());
+    seen.s0 = torch::cat({batch.s0.narrow(2, 0, d) - centre * key, batch.s0.narrow(2, d, 1)}, 2);
+    seen.p_prev = batch.p_prev - centre;
+    seen.p_next = batch.p_next - centre;
+    if (target) shifted_target = *target - centre;
+  }
+  auto s0 = interpolated.defined() ? seen.s0.index_fill(2, interpolated, 0.0) : seen.s0;
+  if (options.time_features()) s0 = with_time_features(s0, seen);
+  auto h = encoder->forward(s0, seen.lengths);
+  ModelOutput out = target ? head->forward_train(h, seen, centre.defined() ? shifted_target : *target)
+                           : head->forward(h, seen);
+  if (centre.defined()) {
+    out.p_pred = out.p_pred + centre;
+    if (out.p_interp.defined()) out.p_interp = out.p_interp + centre;
+    if (out.p_synth.defined()) out.p_synth = out.p_synth + centre;
+  }
   if (out.p_pred.size(-1) != d) {
     throw std::invalid_argument(
         fmt::format("the head predicts D = {} but the batch has D = {}", out.p_pred.size(-1), d));
@@ -103,6 +130,7 @@ void ModelImpl::pretty_print(std::ostream& stream) const {
   if (!options.interpolated().empty()) {
     stream << ", interpolated=" << options.interpolated().size() << " slots";
   }
+  if (!options.recentred().empty()) stream << ", recentred=" << options.recentred().size() << " slots";
   stream << ")";
 }
 

@@ -123,6 +123,10 @@ struct ModelConfig {
   /// keyposes) and log(1 + r(t) - l(t)) / 4 (the gap's length). Not in the paper (S0 = [pose or 0,
   /// mask]); off by default.
   bool time_features = false;
+  /// Re-centre every window's translation slots on their mean over its keyposes before the
+  /// network, and shift the prediction back (CITL's re-centring on the mean keyframe root;
+  /// models::ModelOptions::recentred). Off by default (the paper's S0 is root-relative to frame 0).
+  bool recentre = false;
 };
 
 /// The names a model config may choose from (filled from the registries by the models layer,

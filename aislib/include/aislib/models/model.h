@@ -27,6 +27,12 @@ struct ModelOptions {
   /// (rig::Normalizer::constant_slots): the network never saw them move, and their values at test
   /// time must not reach the other slots. Increasing slot indices; empty: the model is unchanged.
   TORCH_ARG(std::vector<int64_t>, interpolated) = {};
+  /// Slots re-centred on their mean over the window's keyposes: that mean is subtracted from the
+  /// keyposes, p_prev, p_next (and the training target) before the encoder and head, and added back
+  /// to p_pred. CITL's "sequence re-centred on the mean keyframe root" (config::ModelConfig::recentre,
+  /// the translation slots); interpolating heads are unchanged by it, a direct head then predicts
+  /// positions relative to the keys instead of to the window's first frame. Increasing slot indices.
+  TORCH_ARG(std::vector<int64_t>, recentred) = {};
 };
 
 /// The number of time features ModelOptions::time_features appends to S0.

@@ -1,0 +1,17 @@
+"""The provenance block that the analysis scripts write above their markdown tables (the same
+fields as `ais run`'s results files: the command, the git revision, the machine)."""
+import os
+import platform
+import subprocess
+import sys
+
+
+def provenance(script):
+    """`script` is the file name under scripts/; the command line is this process's."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    git = lambda *a: subprocess.run(["git", "-C", root, *a], capture_output=True, text=True).stdout.strip()
+    rev = git("rev-parse", "HEAD") or "unknown"
+    if git("status", "--porcelain", "--untracked-files=no"):
+        rev += "-dirty"
+    return (f"- written by: `scripts/{script} {' '.join(sys.argv[1:])}`\n- revision: {rev}\n"
+            f"- machine: {os.cpu_count()} cores, host {platform.node()}\n")
