@@ -3,6 +3,7 @@
 # L2Q and NPSS at gaps 5/15/30/45 beside the classical baselines (Zero-V, SLERP = the benchmark's
 # Interp, spline).
 #   ais run experiments/lafan1.yaml scale=quick
+#   ais run experiments/lafan1.yaml scale=medium --jobs 2   # 3 seeds
 #   ais run experiments/lafan1.yaml scale=paper
 defaults: base.yaml
 experiment:
@@ -11,6 +12,9 @@ experiment:
   scale: quick
   scales:
     quick: [train.steps=1500, data.window=65]
+    # 3 seeds, a wider model trained 4x longer; one torch thread per run for --jobs 2.
+    medium: ["experiment.seeds=[0,1,2]", train.steps=6000, data.window=65, model.encoder.bilstm.hidden=96,
+             model.head.mlp.width=96, train.val_every=500, train.threads=1]
     paper: [train.steps=50000, data.window=65, model.encoder.bilstm.hidden=256, model.head.mlp.width=256,
             train.val_every=2000, train.batch_size=32]
   variants:

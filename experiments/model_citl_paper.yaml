@@ -20,6 +20,7 @@ model:
     name: direct
     mlp: {depth: 1}
   enforce_keyposes: true
+  recentre: true           # translations relative to the mean keyframe root, as CITL
 schedule: {name: random, ratio: 0.85, augmentation: 0}
 train:
   steps: 50000

@@ -1,6 +1,7 @@
 # Table (a) of the paper: the eight prediction heads, each with the Bi-LSTM encoder, trained on the
 # DBA schedule with augmentation level 2, evaluated on the Algo, Rand and Prod sets.
-#   ais run experiments/table_a_heads.yaml scale=quick            # generated data, ~25 min on 2 cores
+#   ais run experiments/table_a_heads.yaml scale=quick            # generated data, one seed, a smoke test (< 10 min on 2 cores)
+#   ais run experiments/table_a_heads.yaml scale=medium --jobs 2   # 3 seeds, 21 held-out clips (results/table_a_heads-medium.md)
 #   ais run experiments/table_a_heads.yaml scale=paper --jobs 4   # the paper's protocol
 #   ais run experiments/table_a_heads.yaml scale=quick train.steps=300   # any key can be overridden
 defaults: base.yaml

@@ -1,6 +1,7 @@
 # Table (b) of the paper: AIS-BiLSTM trained with different keypose schedules (DBA, DBA with
 # augmentation levels 1/2/3, random with masked ratios r = 0.8/0.9/0.95).
-#   ais run experiments/table_b_schedules.yaml scale=quick            # ~25 min on 2 cores
+#   ais run experiments/table_b_schedules.yaml scale=quick            # one seed, a smoke test (< 10 min on 2 cores)
+#   ais run experiments/table_b_schedules.yaml scale=medium --jobs 2   # 3 seeds, 21 held-out clips (results/table_b_schedules-medium.md)
 #   ais run experiments/table_b_schedules.yaml scale=paper --jobs 4
 defaults: base.yaml
 experiment:

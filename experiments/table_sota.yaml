@@ -6,6 +6,7 @@
 # data. Right: the LaFAN1 protocol (gaps 5/15/30/45), where every model is trained with the
 # benchmark's random schedule (variants "<row>@lafan1"); CondMDI is not run there (as in the paper).
 #   ais run experiments/table_sota.yaml scale=quick     # ~15-20 min on 2 shared cores
+#   ais run experiments/table_sota.yaml scale=medium --jobs 2   # 3 seeds, 21 held-out clips
 #   ais run experiments/table_sota.yaml scale=paper --jobs 4
 #   ais run experiments/table_sota.yaml variants=tuned  # with the tuned configurations (docs/tuning.md)
 # Model sizes per scale: docs/baselines.md (the same values as model_*_{quick,paper}.yaml).
@@ -24,6 +25,19 @@ experiment:
             model.encoder.citl.feedforward=128, model.encoder.citl.max_distance=64,
             model.head.condmdi.width=32, "model.head.condmdi.multipliers=[1, 2, 2]", model.head.condmdi.groups=8,
             model.head.condmdi.sampler=ddim, model.head.condmdi.sample_steps=20]
+    # The generated data of Table (a)'s medium scale (21 held-out clips), 3 seeds, 10x quick's steps
+    # with the quick sizes; one torch thread per run for --jobs 2.
+    medium: ["experiment.seeds=[0,1,2]", data.generator.hours=1.5, data.test_fraction=0.1,
+             train.steps=6000, train.val_every=500, train.threads=1,
+             model.encoder.bilstm.hidden=96, model.head.mlp.width=96,
+             model.encoder.delta_interpolator.width=64, model.encoder.delta_interpolator.blocks=2,
+             model.encoder.delta_interpolator.heads=4, model.encoder.delta_interpolator.dropout=0.1,
+             model.encoder.delta_interpolator.embedding_dim=16, model.encoder.delta_interpolator.table_size=64,
+             model.encoder.citl.width=64, model.encoder.citl.heads=4, model.encoder.citl.encoder_layers=1,
+             model.encoder.citl.generator_layers=1, model.encoder.citl.decoder_layers=1,
+             model.encoder.citl.feedforward=128, model.encoder.citl.max_distance=64,
+             model.head.condmdi.width=32, "model.head.condmdi.multipliers=[1, 2, 2]", model.head.condmdi.groups=8,
+             model.head.condmdi.sampler=ddim, model.head.condmdi.sample_steps=20]
     paper: [data.generator.hours=8.5, data.generator.pose_dim=596, data.window=224, data.eval_window=224,
             data.eval_stride=224, model.encoder.bilstm.hidden=256, model.head.mlp.width=256,
             train.steps=100000, train.val_every=2000, train.optim.lr=0.001, train.workers=4,
@@ -33,7 +47,8 @@ experiment:
     delta_interpolator: [model.encoder.name=delta_interpolator, model.head.name=slerp_offset,
                                 model.head.mlp.depth=1, schedule.name=uniform, schedule.interval=5,
                                 schedule.augmentation=0]
-    citl: [model.encoder.name=citl, model.head.name=direct, model.head.mlp.depth=1,
+    # CITL re-centres every sequence on its mean keyframe root (model.recentre, docs/baselines.md).
+    citl: [model.encoder.name=citl, model.head.name=direct, model.head.mlp.depth=1, model.recentre=true,
                  schedule.name=random, schedule.ratio=0.85, schedule.augmentation=0]
     condmdi: [model.encoder.name=identity, model.head.name=condmdi, schedule.name=random,
               schedule.ratio=0.9, schedule.augmentation=0]
@@ -47,7 +62,7 @@ experiment:
                                 "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                                 data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
                                 schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
-    citl@lafan1: [model.encoder.name=citl, model.head.name=direct, model.head.mlp.depth=1,
+    citl@lafan1: [model.encoder.name=citl, model.head.name=direct, model.head.mlp.depth=1, model.recentre=true,
                   "data.source=files", "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                   data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
                   schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
