@@ -241,3 +241,28 @@ TEST_CASE("every shipped experiment file reads at every one of its scales", "[ex
   }
   CHECK(files >= 6);
 }
+
+TEST_CASE("data paths resolve against the config's folder to absolute paths, so a run directory's config.yaml reads back",
+          "[experiment]") {
+  // `ais run --jobs 2` writes the resolved config into the run directory and `ais train` reads it
+  // from there: a path left relative to the working directory would then point below the run.
+  const auto dir = testing::temp_dir("aislib_exp", "paths");
+  fs::create_directories(dir + "/cfg/clips");
+  std::ofstream(dir + "/cfg/run.yaml") << "data: {source: files, paths: [clips, ../cfg/clips/]}\n";
+  const auto cwd = fs::current_path();
+  fs::current_path(dir);
+  const auto c = train::load_run_config("cfg/run.yaml");
+  fs::current_path(cwd);
+  REQUIRE(c.data.paths.size() == 2);
+  for (const auto& p : c.data.paths) {
+    CHECK(fs::path(p).is_absolute());
+    CHECK(fs::equivalent(p, dir + "/cfg/clips"));
+  }
+  CHECK(fs::path(c.eval.lafan1_folder).is_absolute());
+  // Written into a run directory two levels down and read back, the paths are the same.
+  fs::create_directories(dir + "/runs/a/seed0");
+  std::ofstream(dir + "/runs/a/seed0/config.yaml")
+      << config::Document::from_string(train::to_json(c).dump()).dump() << "\n";
+  CHECK(train::load_run_config(dir + "/runs/a/seed0/config.yaml").data.paths == c.data.paths);
+  fs::remove_all(dir);
+}

@@ -196,10 +196,12 @@ RunConfig read_run_config(const config::Document& doc, const std::vector<std::st
   c.train = read_train(root.section("train"));
   c.eval = read_eval(root.section("eval"));
   root.finish();
-  // Resolve data paths against the config file's folder.
+  // Resolve data paths against the config file's folder, to absolute paths: the resolved config is
+  // written into run directories (and read back from there by `ais train` under `ais run --jobs`),
+  // where a path relative to the working directory would be resolved against the run directory.
   if (!root.base_dir().empty()) {
     auto resolve = [&](std::string& p) {
-      if (!p.empty() && !fs::path(p).is_absolute()) p = (fs::path(root.base_dir()) / p).lexically_normal().string();
+      if (!p.empty() && !fs::path(p).is_absolute()) p = fs::absolute(fs::path(root.base_dir()) / p).lexically_normal().string();
     };
     for (auto& p : c.data.paths) resolve(p);
     resolve(c.eval.lafan1_folder);
