@@ -1,6 +1,7 @@
 # Why CITL loses to Zero-V on LaFAN1 at small budgets (issue 19.6): the table_sota row
 # citl@lafan1 (CITL encoder, direct output, random r = 0.8 keys) beside the same encoder with the
-# original's re-centring on the mean keyframe root, a longer schedule, and two other output paths.
+# original's re-centring on the mean keyframe root, a longer schedule, the FK position loss, and two
+# other output paths.
 # Everything else is the table_sota quick setting (600 steps of 16 windows, the quick CITL sizes).
 #   ais run experiments/citl_lafan1.yaml --jobs 2        # 3 seeds, ~20 min on 2 cores
 defaults: base.yaml
@@ -14,6 +15,9 @@ experiment:
     direct: []
     direct_recentre: [model.recentre=true]
     direct_recentre_3000: [model.recentre=true, train.steps=3000, train.val_every=500]
+    # The original's global-position loss (here: the FK position loss, train.fk_loss_weight).
+    direct_recentre_fk0.1: [model.recentre=true, train.fk_loss_weight=0.1]
+    direct_recentre_fk1: [model.recentre=true, train.fk_loss_weight=1.0]
     previous_offset: [model.head.name=previous_offset]
     ais: [model.head.name=ais, model.head.mlp.depth=2]
   baselines: [zero_velocity, slerp]
