@@ -266,3 +266,16 @@ TEST_CASE("data paths resolve against the config's folder to absolute paths, so 
   CHECK(train::load_run_config(dir + "/runs/a/seed0/config.yaml").data.paths == c.data.paths);
   fs::remove_all(dir);
 }
+
+TEST_CASE("the LaFAN1 table gives mean ± std over seeds, and a baseline's single score alone", "[experiment]") {
+  train::ExperimentResult r;
+  r.rows = {"model", "slerp"};
+  r.lafan1["model"][5] = {{0.2, 0.1, 0.001}, {0.4, 0.3, 0.003}};  // two seeds
+  r.lafan1["slerp"][5] = {{0.5, 0.25, 0.0025}};
+  r.lafan1_windows = 7;
+  const auto md = train::format_markdown(r, "t");
+  // mean 0.3, sample std sqrt(0.02) = 0.141; the best mean is bold.
+  CHECK_THAT(md, Catch::Contains("| model | **0.300 ± 0.141** | **0.200 ± 0.141** | **0.0020 ± 0.0014** |"));
+  CHECK_THAT(md, Catch::Contains("| slerp | 0.500 | 0.250 | 0.0025 |"));
+  CHECK_THAT(md, Catch::Contains("### LaFAN1 (7 subject-5 windows)"));
+}

@@ -736,11 +736,12 @@ std::string format_markdown(const ExperimentResult& r, const std::string& title)
     }
   }
   out += "\n" + rule2 + "\n";
-  auto mean_of = [&](const std::string& row, int64_t g, int m) {
+  auto values_of = [&](const std::string& row, int64_t g, int m) {
     std::vector<double> v;
     for (const auto& x : r.lafan1.at(row).at(g)) v.push_back(x[m]);
-    return mean_std(v).first;
+    return v;
   };
+  auto mean_of = [&](const std::string& row, int64_t g, int m) { return mean_std(values_of(row, g, m)).first; };
   for (const auto& row : r.rows) {
     if (!r.lafan1.count(row)) continue;
     out += "| " + row + " |";
@@ -754,8 +755,11 @@ std::string format_markdown(const ExperimentResult& r, const std::string& title)
         for (const auto& [other, per_gap] : r.lafan1) {
           if (per_gap.count(g)) best_value = std::min(best_value, mean_of(other, g, m));
         }
-        const double v = mean_of(row, g, m);
-        std::string cell = fmt::format(m == 2 ? "{:.4f}" : "{:.3f}", v);
+        // Mean ± std over the seeds (a baseline, scored once, has no std).
+        const auto values = values_of(row, g, m);
+        const auto [v, sd] = mean_std(values);
+        std::string cell = values.size() > 1 ? fmt::format(m == 2 ? "{:.4f} ± {:.4f}" : "{:.3f} ± {:.3f}", v, sd)
+                                             : fmt::format(m == 2 ? "{:.4f}" : "{:.3f}", v);
         if (v == best_value) cell = "**" + cell + "**";
         out += " " + cell + " |";
       }
