@@ -97,6 +97,15 @@ TEST_CASE("experiment.* overrides edit the experiment block", "[experiment]") {
     CHECK_THROWS_WITH(train::read_experiment(scaled, {"scale=medium"}),
                       Catch::Contains("experiment.scales.medium") && Catch::Contains("no other experiment key"));
   }
+  SECTION("a command-line override beats a variant that sets the same key") {
+    auto spec = train::read_experiment(exp, {"schedule.ratio=0.7", "train.steps=3"});
+    REQUIRE(spec.runs.size() == 2);
+    CHECK(spec.runs[1].first == "random_0.8");
+    CHECK(spec.runs[1].second.schedule.name == "random");  // the variant's, not overridden
+    CHECK(spec.runs[1].second.schedule.ratio == Approx(0.7));
+    CHECK(spec.runs[0].second.schedule.ratio == Approx(0.7));
+    CHECK(spec.runs[0].second.train.steps == 3);
+  }
   SECTION("a bad value in a variant override is reported") {
     CHECK_THROWS_WITH(train::read_experiment(exp, {"experiment.variants.a=[model.head.name=nope]"}),
                       Catch::Contains("variant 'a'") && Catch::Contains("nope"));

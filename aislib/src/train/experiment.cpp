@@ -297,6 +297,8 @@ ExperimentSpec read_experiment(const std::string& path, const std::vector<std::s
       auto run_doc = load_document(path, spec.base_overrides);
       try {
         for (const auto& o : v.overrides) run_doc.set(o);
+        // The command line wins over the variant too: a key both set must not be silently dropped.
+        for (const auto& o : run_overrides) run_doc.set(o);
         run_doc.set("train.seed=" + std::to_string(seed));
         run_doc.set("name=" + spec.name + "/" + v.name + "/seed" + std::to_string(seed));
         spec.runs.emplace_back(v.name, read_run_config(run_doc, {"experiment", "tune"}));
