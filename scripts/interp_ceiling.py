@@ -16,7 +16,7 @@ and the share of in-between frame-dimensions that lie outside [min(p_prev, p_nex
 If the ceiling's STL1 is close to 0, the data has no motion outside the keys' range and a
 synthesis path cannot help: the paper's reason for the AIS layer is absent from that data.
 """
-import sys
+import argparse
 
 import torch
 
@@ -42,18 +42,14 @@ def interpolation_ceiling(gt, keys):
 
 
 def main():
-    args = sys.argv[1:]
-    markdown = None
-    if "--markdown" in args:
-        i = args.index("--markdown")
-        if i + 1 >= len(args):
-            sys.exit("--markdown needs a file")
-        markdown = args[i + 1]
-        del args[i:i + 2]
-    if not args:
-        sys.exit(__doc__)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("experiment", help="experiments/NAME.yaml")
+    parser.add_argument("overrides", nargs="*", help="scale=NAME and key=value overrides")
+    parser.add_argument("--markdown", help="write the table with its provenance")
+    args = parser.parse_args()
+    markdown = args.markdown
     torch.set_num_threads(1)
-    path, overrides = args[0], args[1:]
+    path, overrides = args.experiment, args.overrides
     # The data and evaluation sections are the same for every variant of the table files.
     _, config = aislib.train.experiment_runs(path, overrides)[0]
     data = aislib.train.load_training_data(config)
