@@ -1,20 +1,10 @@
 """scripts/val_curves.py: the convergence table is computed from the trainer's metrics.jsonl."""
-import importlib.util
 import json
-import pathlib
 import sys
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-
-
-def load_script():
-    sys.path.insert(0, str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location("val_curves", ROOT / "scripts" / "val_curves.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from script_support import load_script
 
 
 def write_run(root, variant, seed, vals, revision="abc1234"):
@@ -29,7 +19,7 @@ def write_run(root, variant, seed, vals, revision="abc1234"):
 
 
 def test_summary_follows_the_definition(tmp_path):
-    vc = load_script()
+    vc = load_script("val_curves")
     # Steps 100..400: 50 % of 400 is step 200, 75 % is step 300.
     write_run(tmp_path, "a", 0, [4.0, 3.0, 2.0, 1.5])
     write_run(tmp_path, "a", 1, [4.0, 5.0, 2.0, 2.5])
@@ -45,7 +35,7 @@ def test_summary_follows_the_definition(tmp_path):
 
 
 def test_markdown_and_png(tmp_path, monkeypatch):
-    vc = load_script()
+    vc = load_script("val_curves")
     write_run(tmp_path / "runs", "ais", 0, [2.0, 1.8, 1.6, 1.0])
     md, png = tmp_path / "out.md", tmp_path / "out.png"
     monkeypatch.setattr(sys, "argv", ["val_curves.py", str(tmp_path / "runs"), "--markdown", str(md),
@@ -58,6 +48,6 @@ def test_markdown_and_png(tmp_path, monkeypatch):
 
 
 def test_no_runs_is_an_error(tmp_path):
-    vc = load_script()
+    vc = load_script("val_curves")
     with pytest.raises(SystemExit, match="no run with validation scores"):
         vc.read_runs(tmp_path)

@@ -1,0 +1,49 @@
+# Why the LaFAN1 recipe stayed at the interpolation baseline (issue 18): the head's MLP depth, the
+# gap weighting and the loss, on the benchmark layout (10 context frames, a transition of 5-45
+# frames, the target), train subjects 1-4, test subject 5, the data and scales of lafan1.yaml.
+# `recipe_deep_head` is lafan1.yaml's recipe as it was until this study (every head MLP with one
+# hidden layer: depth 2); the other recipe rows change one thing each.
+# `interp_offset_*` is aislib's twin of the independent plain-PyTorch model of
+# scripts/lafan1_reference.py (results/lafan1_reference-*.md): interpolation + offset, plain L1.
+#   ais run experiments/lafan1_heads.yaml scale=quick --jobs 2   # 18 runs, 3 seeds
+defaults: base.yaml
+experiment:
+  name: lafan1_heads
+  seeds: [0]
+  scale: quick
+  scales:
+    quick: ["experiment.seeds=[0,1,2]", train.steps=1500, data.window=65]
+    medium: ["experiment.seeds=[0,1,2]", train.steps=6000, data.window=65, model.encoder.bilstm.hidden=96,
+             model.head.mlp.width=96, train.val_every=500, train.threads=1]
+  variants:
+    recipe_deep_head: [model.head.name=ais, model.head.mlp.depth=2, schedule.name=transition,
+                       data.mirror=true, model.time_features=true, train.fk_loss_weight=0.1,
+                       model.head.interpolation_prior=true, train.val_metric=lafan1_l2p]
+    recipe_linear_head: [model.head.name=ais, model.head.mlp.depth=1, schedule.name=transition,
+                         data.mirror=true, model.time_features=true, train.fk_loss_weight=0.1,
+                         model.head.interpolation_prior=true, train.val_metric=lafan1_l2p]
+    recipe_linear_head_inverse: [model.head.name=ais, model.head.mlp.depth=1, schedule.name=transition,
+                                 schedule.transition.weighting=inverse, data.mirror=true,
+                                 model.time_features=true, train.fk_loss_weight=0.1,
+                                 model.head.interpolation_prior=true, train.val_metric=lafan1_l2p]
+    recipe_linear_head_l1: [model.head.name=ais, model.head.mlp.depth=1, schedule.name=transition,
+                            data.mirror=true, model.time_features=true, train.fk_loss_weight=0.1,
+                            model.head.interpolation_prior=true, train.val_metric=lafan1_l2p,
+                            train.loss=l1, train.loss_frames=non_keyposes]
+    interp_offset_linear: [model.head.name=interp_offset, model.head.mlp.depth=1,
+                           model.head.interpolation_prior=true, schedule.name=transition,
+                           train.loss=l1, train.loss_frames=non_keyposes]
+    interp_offset_deep: [model.head.name=interp_offset, model.head.mlp.depth=2,
+                         model.head.interpolation_prior=true, schedule.name=transition,
+                         train.loss=l1, train.loss_frames=non_keyposes]
+  baselines: [zero_velocity, slerp, spline]
+data:
+  source: files
+  paths: [../../shared/data/lafan1]
+  test_pattern: subject5
+  window: 65
+  eval_window: 65
+  eval_stride: 40
+schedule: {name: random, ratio: 0.8, augmentation: 0}
+eval:
+  sets: [lafan1]

@@ -1,0 +1,45 @@
+"""scripts/lafan1_reference.py: the independent Bi-LSTM's interpolation follows its definition, and
+untrained (offset 0) it scores exactly as the benchmark's linear interpolation through the same scorer."""
+import types
+
+import pytest
+import torch
+
+import aislib
+
+from script_support import ROOT, load_script
+
+LAFAN1 = ROOT.parent / "shared" / "data" / "lafan1"
+
+
+def test_lerp_between_keyframes_by_hand():
+    ref = load_script("lafan1_reference")
+    pose = torch.tensor([[0.0, 9.0, 9.0, 9.0, 4.0, 9.0, 6.0]]).unsqueeze(-1)  # keys at 0, 4, 6
+    known = torch.tensor([[True, False, False, False, True, False, True]])
+    got = ref.lerp_keyframes(pose * known.unsqueeze(-1), known).squeeze()
+    assert got.tolist() == pytest.approx([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+
+
+@pytest.fixture(scope="module")
+def lafan1():
+    assert LAFAN1.is_dir(), f"shared data missing: {LAFAN1}"
+    aislib.set_log_level("error")
+    data = aislib.train.prepare_data(aislib.data.load_clips([str(LAFAN1)]), 0.05, "subject5", 0.05, 0, 65)
+    return data, aislib.eval.load_lafan1(str(LAFAN1), [5, 30])
+
+
+@pytest.mark.parametrize("head,depth", [("reference", 1), ("reference", 2), ("interp_offset", 2)])
+def test_untrained_model_is_the_linear_interpolation(lafan1, head, depth):
+    ref = load_script("lafan1_reference")
+    data, bench = lafan1
+    args = types.SimpleNamespace(hidden=8, layers=1,
+                                 lr=1e-3, steps=0, min_gap=5, max_gap=30, batch=4)
+    windows = ref.training_windows(data, 41, 400)
+    scores, _ = ref.train_and_score(args, 0, data, windows, bench, head, depth)
+    linear = aislib.eval.evaluate_lafan1(bench, "linear")
+    slerp = aislib.eval.evaluate_lafan1(bench, "slerp")
+    for got, want, other in zip(scores, linear, slerp):
+        assert got["gap"] == want["gap"]
+        assert got["l2p"] == pytest.approx(want["l2p"], rel=1e-6)
+        assert got["l2q"] == pytest.approx(want["l2q"], rel=1e-6)
+        assert abs(want["l2p"] - other["l2p"]) > 1e-4  # linear 6D is not SLERP: the check can fail
