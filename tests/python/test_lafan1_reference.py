@@ -43,3 +43,37 @@ def test_untrained_model_is_the_linear_interpolation(lafan1, head, depth):
         assert got["l2p"] == pytest.approx(want["l2p"], rel=1e-6)
         assert got["l2q"] == pytest.approx(want["l2q"], rel=1e-6)
         assert abs(want["l2p"] - other["l2p"]) > 1e-4  # linear 6D is not SLERP: the check can fail
+
+
+def test_aislib_bilstm_is_torch_lstm_at_the_lafan1_shapes(lafan1):
+    """The reference and aislib rows differ in their encoders' code only: at hidden 64 (the panel
+    kernels of the quick scale, which the C++ test covers at 16 and 24) aislib's Bi-LSTM + a
+    linear head gives what torch.nn.LSTM does with the same weights."""
+    data, _ = lafan1
+    hidden, D = 64, data.schema.pose_dim
+    model = aislib.models.build_model(
+        {"encoder": {"name": "bilstm", "bilstm": {"hidden": hidden, "layers": 2}},
+         "head": {"name": "direct", "mlp": {"depth": 1}}, "enforce_keyposes": False}, data.schema)
+    params = dict(model.named_parameters())
+    torch.manual_seed(0)
+    pose = torch.randn(5, 56, D) * 0.3
+    known = torch.zeros(5, 56, dtype=torch.bool)
+    known[:, :10] = True
+    known[:, -1] = True
+    with torch.no_grad():
+        got = model.forward(pose, known).p_pred
+        k = known.float().unsqueeze(-1)
+        x = torch.cat([pose * k, 1 - k], -1)
+        for layer in range(2):
+            outs = []
+            for direction, flip in (("forward", False), ("backward", True)):
+                lstm = torch.nn.LSTM(x.shape[-1], hidden, batch_first=True)
+                for name in ("weight_ih_l0", "weight_hh_l0", "bias_ih_l0", "bias_hh_l0"):
+                    getattr(lstm, name).copy_(params[f"encoder.{direction}_lstm.{layer}.{name}"])
+                seq = torch.flip(x, [1]) if flip else x
+                out = lstm(seq)[0]
+                outs.append(torch.flip(out, [1]) if flip else out)
+            x = torch.cat(outs, -1)
+        want = torch.nn.functional.linear(x, params["head.mlp_synth.layers.0.weight"],
+                                          params["head.mlp_synth.layers.0.bias"])
+    assert (got - want).abs().max().item() < 1e-5
