@@ -317,8 +317,10 @@ void register_train(py::module_& root) {
 
   py::class_<PyLoss>(m, "PoseLoss",
                      "The paper's loss: L1 with one learnable uncertainty sigma_d per dimension "
-                     "(weighting='uncertainty'), or plain L1 ('none').")
-      .def(py::init([](int64_t pose_dim, const std::string& weighting, const std::string& frames) {
+                     "(weighting='uncertainty'), or plain L1 ('none'); averaged over every counted "
+                     "frame (reduction='frames') or per sequence first ('sequences').")
+      .def(py::init([](int64_t pose_dim, const std::string& weighting, const std::string& frames,
+                       const std::string& reduction) {
              tr::PoseLossOptions o(pose_dim);
              if (weighting == "uncertainty") {
                o.weighting(tr::LossWeighting::kUncertainty);
@@ -334,9 +336,17 @@ void register_train(py::module_& root) {
              } else {
                raise(PyExc_ValueError, "argument 'frames': expected 'all' or 'non_keyposes'");
              }
+             if (reduction == "frames") {
+               o.reduction(tr::LossReduction::kFrames);
+             } else if (reduction == "sequences") {
+               o.reduction(tr::LossReduction::kSequences);
+             } else {
+               raise(PyExc_ValueError, "argument 'reduction': expected 'frames' or 'sequences'");
+             }
              return PyLoss{tr::PoseLoss(o)};
            }),
-           py::arg("pose_dim"), py::arg("weighting") = "uncertainty", py::arg("frames") = "all")
+           py::arg("pose_dim"), py::arg("weighting") = "uncertainty", py::arg("frames") = "all",
+           py::arg("reduction") = "frames")
       .def(
           "forward",
           [](PyLoss& l, const at::Tensor& pred, const at::Tensor& gt, const at::Tensor& valid,

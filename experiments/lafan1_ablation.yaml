@@ -13,3 +13,6 @@ experiment:
     with_fk: [model.head.name=ais, train.fk_loss_weight=0.1]
     with_prior: [model.head.name=ais, model.head.interpolation_prior=true]
     with_l2p_validation: [model.head.name=ais, train.val_metric=lafan1_l2p]
+    with_linear_head: [model.head.name=ais, model.head.mlp.depth=1]
+    with_residual_synthesis: [model.head.name=ais, model.head.synthesis=residual]
+    with_sequence_loss: [model.head.name=ais, train.loss_reduction=sequences]

@@ -77,6 +77,7 @@ TEST_CASE("model config defaults follow the paper", "[config]") {
   CHECK(c.encoder.bilstm.layers == 2);
   CHECK(c.encoder.bilstm.hidden == 256);
   CHECK(c.head.name == "ais");
+  CHECK(c.head.synthesis == "absolute");
   CHECK(c.enforce_keyposes);
   CHECK(c.rig.empty());
 }
@@ -127,6 +128,13 @@ TEST_CASE("cross-key checks: transformer width and heads, rig sources", "[config
   CHECK(paths(diag) ==
         std::vector<std::string>{"model.rig.schema", "model.encoder.transformer.heads"});
   CHECK(diag.issues()[1].message == "must divide the width (30), got 4");
+  config::Diagnostics synthesis;
+  read("model:\n  head: {name: interp_offset, synthesis: residual}\n", synthesis);
+  REQUIRE(paths(synthesis) == std::vector<std::string>{"model.head.synthesis"});
+  CHECK(synthesis.issues()[0].message == "residual synthesis is for the ais head only, not 'interp_offset'");
+  config::Diagnostics residual;
+  CHECK(read("model:\n  head: {synthesis: residual}\n", residual).head.synthesis == "residual");
+  CHECK(residual.ok());
 }
 
 TEST_CASE("overrides, case-insensitive names and the JSON round trip", "[config]") {

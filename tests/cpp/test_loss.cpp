@@ -150,3 +150,42 @@ TEST_CASE("the fused uncertainty L1 equals the formula in double, value and grad
     CHECK((grads[1].to(torch::kDouble) - ref_grads[1]).abs().max().item<double>() < 1e-5);
   }
 }
+
+TEST_CASE("sequence reduction: each sequence's mean over its frames, then the mean over sequences",
+          "[loss]") {
+  // The example's plain-L1 frame losses (sum over D): b0 = 1, 4, 3; b1 = 2, 4 (t2 padding).
+  auto e = example();
+  const auto all = loss_frame_mask(e.valid, e.keymask, LossFrames::kAll);
+  CHECK(frame_l1(e.pred, e.gt, all).item<double>() == Approx((1 + 4 + 3 + 2 + 4) / 5.0));
+  CHECK(frame_l1(e.pred, e.gt, all, LossReduction::kSequences).item<double>() ==
+        Approx(((1 + 4 + 3) / 3.0 + (2 + 4) / 2.0) / 2.0));
+  // Non-keyposes: b0 counts t1, t2 (4, 3), b1 counts t1 (4).
+  const auto between = loss_frame_mask(e.valid, e.keymask, LossFrames::kNonKeyposes);
+  CHECK(frame_l1(e.pred, e.gt, between, LossReduction::kSequences).item<double>() ==
+        Approx((3.5 + 4.0) / 2.0));
+  // Uncertainty: per frame sum_d |e| / (2 sigma_d^2) + log(1 + sigma_d^2), averaged per sequence.
+  const double logs = std::log(2.0) + std::log(5.0) + std::log(1.25) + std::log(2.0);
+  const double b0 = (0.5 + 4.0 / 8 + (1.0 / 0.5 + 2.0 / 2)) / 3.0 + logs;
+  const double b1 = (2.0 / 2 + (0.5 + 1.0 / 8 + 1.0 / 0.5 + 0.5)) / 2.0 + logs;
+  CHECK(uncertainty_l1(e.pred, e.gt, e.sigma, all, LossReduction::kSequences).item<double>() ==
+        Approx((b0 + b1) / 2.0).epsilon(1e-6));
+  // The module (sigma = 1 at the start): b1's frames weigh 1/(2*2), b0's 1/(2*3), so
+  // d/dpred = -weight / (2 sigma^2) where pred < gt; NaN padding stays out.
+  auto pred = e.pred.clone().requires_grad_(true);
+  PoseLoss loss(PoseLossOptions(4).reduction(LossReduction::kSequences));
+  auto l = loss->forward(pred, e.gt, e.valid, e.keymask);
+  CHECK(l.item<double>() == Approx(((0.5 + 2 + 1.5) / 3 + (1 + 2) / 2.0) / 2 + 4 * std::log(2.0)));
+  l.backward();
+  CHECK(torch::isfinite(pred.grad()).all().item<bool>());
+  CHECK(pred.grad()[1][0][0].item<double>() == Approx(-0.25 / 2.0));
+  CHECK(pred.grad()[0][1][1].item<double>() == Approx(-(1.0 / 6.0) / 2.0));
+  // The weights sum to 1; a sequence with no counted frame is left out of the mean.
+  auto none = between.clone();
+  none[1].fill_(false);
+  const auto w = frame_weights(none, LossReduction::kSequences);
+  CHECK(w.sum().item<double>() == Approx(1.0));
+  CHECK(frame_l1(e.pred, e.gt, none, LossReduction::kSequences).item<double>() == Approx(3.5));
+  CHECK(loss_units(none, LossReduction::kSequences).sum().item<int64_t>() == 1);
+  CHECK(loss_units(none, LossReduction::kFrames).sum().item<int64_t>() == 2);
+  CHECK(frame_weights(torch::zeros({2, 3}, torch::kBool), LossReduction::kSequences).sum().item<double>() == 0);
+}

@@ -29,6 +29,27 @@ rig::Clip lafan1_clip(int frames, const std::string& name = "ground1_subject5") 
   return rig::clip_from_bvh(bvh, name);
 }
 
+/// A tiny Bi-LSTM + AIS head with the interpolation prior.
+config::ModelConfig prior_config() {
+  config::ModelConfig c;
+  c.encoder.bilstm.hidden = 8;
+  c.encoder.bilstm.layers = 1;
+  c.head.mlp.width = 8;
+  c.head.interpolation_prior = true;
+  return c;
+}
+
+rig::RigSchema rotation_and_translation() {
+  return rig::RigSchema({{"j", {{"rotate", rig::AttributeKind::kRotation}}},
+                         {"t", {{"translate", rig::AttributeKind::kTranslation}}}});
+}
+
+/// poses [2, 12, D] with keyposes 0, 5 and 11.
+rig::MaskedBatch three_keyposes(const torch::Tensor& poses) {
+  auto keymask = rig::keymask_from_indices({0, 5, 11}, 12).unsqueeze(0).repeat({2, 1});
+  return rig::make_masked_batch(poses, keymask, torch::tensor({12, 12}, torch::kLong));
+}
+
 int64_t joint_index(const rig::Skeleton& sk, const std::string& name) {
   return std::find(sk.joint_names.begin(), sk.joint_names.end(), name) - sk.joint_names.begin();
 }
@@ -189,18 +210,12 @@ TEST_CASE("time features hold w_t and the gap's length; the encoder gets D + 3 i
 }
 
 TEST_CASE("the AIS interpolation prior starts at linear interpolation between the keyposes", "[recipe]") {
-  config::ModelConfig c;
-  c.encoder.bilstm.hidden = 8;
-  c.encoder.bilstm.layers = 1;
-  c.head.mlp.width = 8;
-  c.head.interpolation_prior = true;
-  rig::RigSchema schema({{"j", {{"rotate", rig::AttributeKind::kRotation}}},
-                         {"t", {{"translate", rig::AttributeKind::kTranslation}}}});
+  auto c = prior_config();
+  const auto schema = rotation_and_translation();
   torch::manual_seed(0);
   auto model = models::build_model(c, schema);
   auto poses = torch::randn({2, 12, 9});
-  auto keymask = rig::keymask_from_indices({0, 5, 11}, 12).unsqueeze(0).repeat({2, 1});
-  auto batch = rig::make_masked_batch(poses, keymask, torch::tensor({12, 12}, torch::kLong));
+  const auto batch = three_keyposes(poses);
   torch::NoGradGuard no_grad;
   const auto out = model->forward(batch);
   const auto w = batch.w.unsqueeze(-1).expand_as(out.alpha);
@@ -252,4 +267,60 @@ TEST_CASE("re-centring on the mean keypose: translating every key translates the
   // The slots are the schema's translations, and a config key turns it on.
   c.recentre = true;
   CHECK(models::build_model(c, schema)->options.recentred() == std::vector<int64_t>{6, 7, 8});
+}
+
+TEST_CASE("the FK position loss reduced per sequence is the mean of each sequence's own loss", "[recipe]") {
+  const auto clip = lafan1_clip(12);
+  const auto layout = train::FkLayout::from(*clip.skeleton, clip.schema);
+  const auto std = train::fk_position_std({clip.pose}, layout);
+  auto gt = clip.pose.unsqueeze(0).repeat({2, 1, 1});
+  auto pred = gt.clone();
+  const int root_t = clip.schema.slice("Hips", "translate").offset;
+  pred.select(2, root_t).add_(torch::arange(12).to(torch::kFloat).unsqueeze(0).repeat({2, 1}));
+  auto mask = torch::ones({2, 12}, torch::kBool);
+  mask[1].narrow(0, 4, 8).fill_(false);  // sequence 1 counts 4 frames, sequence 0 all 12
+  auto one = [&](int b) {
+    return train::fk_position_l1(pred.narrow(0, b, 1), gt.narrow(0, b, 1), layout, std,
+                                 mask.narrow(0, b, 1))
+        .item<double>();
+  };
+  const double per_sequence =
+      train::fk_position_l1(pred, gt, layout, std, mask, train::LossReduction::kSequences).item<double>();
+  CHECK(per_sequence == Approx((one(0) + one(1)) / 2.0).epsilon(1e-5));
+  const double per_frame = train::fk_position_l1(pred, gt, layout, std, mask).item<double>();
+  CHECK(per_frame == Approx((12 * one(0) + 4 * one(1)) / 16.0).epsilon(1e-5));
+  CHECK(per_frame > per_sequence);  // the long sequence's later frames err most
+}
+
+TEST_CASE("AIS residual synthesis: a gated offset from the learned interpolation, starting at it",
+          "[recipe]") {
+  auto c = prior_config();
+  c.head.mlp.depth = 1;
+  c.head.synthesis = "residual";
+  torch::manual_seed(0);
+  auto model = models::build_model(c, rotation_and_translation());
+  auto poses = torch::randn({2, 12, 9});
+  const auto batch = three_keyposes(poses);
+  auto out = model->forward(batch);
+  const auto w = batch.w.unsqueeze(-1).expand_as(out.alpha);
+  const auto linear = batch.p_prev + w * (batch.p_next - batch.p_prev);
+  // At initialisation: alpha = w, beta = 0.5, p_synth = p_interp, p_pred = linear interpolation.
+  CHECK(torch::allclose(out.p_pred, linear, 0, 1e-5));
+  CHECK(out.beta.min().item<double>() == Approx(0.5));
+  CHECK(out.beta.max().item<double>() == Approx(0.5));
+  CHECK(torch::allclose(out.p_synth, out.p_interp, 0, 1e-6));
+  // The offset gets gradient at once (beta = 0.5), unlike the absolute path's near-closed gate.
+  (out.p_pred - poses).abs().sum().backward();
+  auto head = model->head->named_parameters();
+  CHECK(head["mlp_synth.layers.0.weight"].grad().abs().sum().item<double>() > 0);
+  // Away from initialisation the identity p_pred = p_interp + beta (p_synth - p_interp) holds.
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : model->parameters()) p.add_(torch::randn_like(p) * 0.3);
+    out = model->forward(batch);
+    const auto between = (~batch.keymask).unsqueeze(-1).expand_as(out.p_pred);
+    const auto blend = out.p_interp + out.beta * (out.p_synth - out.p_interp);
+    CHECK(torch::allclose(out.p_pred.masked_select(between), blend.masked_select(between), 0, 1e-5));
+    CHECK(!torch::allclose(out.p_synth, out.p_interp, 0, 1e-3));
+  }
 }

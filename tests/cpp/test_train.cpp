@@ -213,6 +213,24 @@ TEST_CASE("a config with three mistakes reports all three with paths and suggest
   fs::remove_all(dir);
 }
 
+TEST_CASE("train.loss_reduction is frames or sequences, and reaches the resolved config", "[train]") {
+  const auto dir = train_temp_dir("reduction");
+  const auto path = write(dir + "/run.yaml", "train: {loss_reduction: sequences}\n");
+  const auto c = train::load_run_config(path);
+  CHECK(c.train.loss_reduction == "sequences");
+  CHECK(train::load_run_config(write(dir + "/default.yaml", "train: {}\n")).train.loss_reduction == "frames");
+  CHECK(train::to_json(c)["train"]["loss_reduction"] == "sequences");
+  try {
+    train::load_run_config(path, {"train.loss_reduction=sequence"});
+    FAIL("no error");
+  } catch (const config::ConfigError& e) {
+    CHECK(e.issues().size() == 1);
+    CHECK_THAT(std::string(e.what()), Catch::Contains("train.loss_reduction") &&
+                                          Catch::Contains("sequences"));
+  }
+  fs::remove_all(dir);
+}
+
 TEST_CASE("data.test_pattern must be a regular expression", "[train]") {
   const auto dir = train_temp_dir("pattern");
   const auto path = write(dir + "/run.yaml", "data: {test_pattern: '_Run$'}\n");

@@ -190,6 +190,10 @@ ModelConfig read_model_config(Section model, const ModelChoices& choices) {
     head.report("interpolation_prior", "only for heads with a learned interpolation (ais, interp_only, interp_offset), not '" +
                                            c.head.name + "'");
   }
+  c.head.synthesis = head.choice("synthesis", c.head.synthesis, {"absolute", "residual"}, "synthesis path");
+  if (c.head.synthesis == "residual" && c.head.name != "ais") {
+    head.report("synthesis", "residual synthesis is for the ais head only, not '" + c.head.name + "'");
+  }
   head.finish();
 
   c.enforce_keyposes = model.boolean("enforce_keyposes", c.enforce_keyposes);
@@ -269,7 +273,8 @@ nlohmann::json to_json(const ModelConfig& c) {
           {"guidance", df.guidance},
           {"uncond_prob", df.uncond_prob},
           {"seed", df.seed}}},
-        {"interpolation_prior", c.head.interpolation_prior}}},
+        {"interpolation_prior", c.head.interpolation_prior},
+        {"synthesis", c.head.synthesis}}},
       {"enforce_keyposes", c.enforce_keyposes},
       {"time_features", c.time_features},
       {"recentre", c.recentre},

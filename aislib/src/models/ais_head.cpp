@@ -151,7 +151,13 @@ AisHeadImpl::AisHeadImpl(const HeadOptions& options_) : options(options_) {
   mlp_alpha = register_module("mlp_alpha", Mlp(head_mlp_options(options)));
   mlp_synth = register_module("mlp_synth", Mlp(head_mlp_options(options)));
   mlp_beta = register_module("mlp_beta", Mlp(head_mlp_options(options)));
-  if (options.interpolation_prior()) {
+  if (options.interpolation_prior() && options.residual_synthesis()) {
+    // alpha = w_t, a zero offset and beta = 0.5: linear interpolation, with the gated offset
+    // learning at half strength from the first step.
+    zero_last_layer(mlp_alpha);
+    zero_last_layer(mlp_synth);
+    zero_last_layer(mlp_beta, 0.0);
+  } else if (options.interpolation_prior()) {
     // alpha = sigmoid(0 + logit(w_t)) = w_t and beta = sigmoid(-4) at initialisation: linear
     // interpolation between the keyposes, the synthesis path nearly closed.
     zero_last_layer(mlp_alpha);
@@ -180,8 +186,16 @@ ModelOutput AisHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch&
     s = mlp_synth->forward(h);
     b = mlp_beta->forward(h);
   }
-  out.p_synth = s;
   if (options.interpolation_prior()) a = a + interpolation_prior_logits(batch, a.scalar_type());
+  if (options.residual_synthesis()) {
+    out.alpha = torch::sigmoid(a);
+    out.p_interp = lerp_keyposes(batch.p_prev, batch.p_next, out.alpha);
+    out.beta = torch::sigmoid(b);
+    out.p_synth = out.p_interp + s;
+    out.p_pred = out.p_interp + out.beta * s;  // = lerp(p_interp, p_synth, beta)
+    return out;
+  }
+  out.p_synth = s;
   if (blend_fusable({a, s, b, batch.p_prev, batch.p_next})) {
     auto blended = AisBlend::apply(a, s, b, batch.p_prev, batch.p_next);
     out.alpha = blended[0];

@@ -74,6 +74,7 @@ HeadOptions head_options(const config::HeadConfig& head, int64_t hidden_dim,
       .mlp_activation(head.mlp.activation)
       .mlp_dropout(head.mlp.dropout)
       .interpolation_prior(head.interpolation_prior)
+      .residual_synthesis(head.synthesis == "residual")
       .diffusion(head.condmdi);
 }
 

@@ -38,7 +38,8 @@ void print_head(std::ostream& stream, const std::string& name, const HeadOptions
          << options.layout().rotation_offsets.size()
          << " 6D blocks, mlp: depth=" << options.mlp_depth() << ", width=" << options.mlp_width()
          << ", activation=" << options.mlp_activation() << ", dropout=" << options.mlp_dropout()
-         << (options.interpolation_prior() ? ", interpolation_prior" : "") << ")";
+         << (options.interpolation_prior() ? ", interpolation_prior" : "")
+         << (options.residual_synthesis() ? ", residual_synthesis" : "") << ")";
 }
 
 torch::Tensor interpolation_prior_logits(const rig::MaskedBatch& batch, torch::ScalarType type) {

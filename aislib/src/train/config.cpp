@@ -72,6 +72,7 @@ TrainConfig read_train(Section s) {
   o.finish();
   c.loss = s.choice("loss", c.loss, {"uncertainty", "l1"}, "loss");
   c.loss_frames = s.choice("loss_frames", c.loss_frames, {"all", "non_keyposes"}, "loss frame set");
+  c.loss_reduction = s.choice("loss_reduction", c.loss_reduction, {"frames", "sequences"}, "loss reduction");
   c.fk_loss_weight = s.number("fk_loss_weight", c.fk_loss_weight, Bounds<double>::at_least(0.0));
   c.val_metric = s.choice("val_metric", c.val_metric, {"stl1", "lafan1_l2p"}, "validation metric");
   c.val_every = s.integer("val_every", c.val_every, Bounds<int64_t>::at_least(1));
@@ -281,6 +282,7 @@ nlohmann::json to_json(const RunConfig& c) {
                             {"grad_clip", o.grad_clip}}},
                           {"loss", c.train.loss},
                           {"loss_frames", c.train.loss_frames},
+                          {"loss_reduction", c.train.loss_reduction},
                           {"fk_loss_weight", c.train.fk_loss_weight},
                           {"val_metric", c.train.val_metric},
                           {"val_every", c.train.val_every},

@@ -60,14 +60,14 @@ torch::Tensor fk_positions(const torch::Tensor& pose, const FkLayout& layout) {
 }
 
 torch::Tensor fk_position_l1(const torch::Tensor& pred, const torch::Tensor& gt, const FkLayout& layout,
-                             const torch::Tensor& position_std, const torch::Tensor& frame_mask) {
+                             const torch::Tensor& position_std, const torch::Tensor& frame_mask,
+                             LossReduction reduction) {
   const auto p = fk_positions(pred, layout).flatten(-2);
   const auto g = fk_positions(gt, layout).flatten(-2);
   // Summed over coordinates as the pose loss sums over pose slots, so that weight 1 makes the two
   // terms comparable.
   const auto per_frame = ((p - g).abs() / position_std.to(pred.options())).sum(-1);  // [B, N]
-  const auto mask = frame_mask.to(per_frame.scalar_type());
-  return (per_frame * mask).sum() / mask.sum().clamp_min(1.0);
+  return reduce_frames(per_frame, frame_mask, reduction);
 }
 
 torch::Tensor fk_position_std(const std::vector<torch::Tensor>& poses, const FkLayout& layout) {

@@ -154,25 +154,51 @@ torch::Tensor loss_frame_mask(const torch::Tensor& valid, const torch::Tensor& k
   return mask;
 }
 
+torch::Tensor frame_weights(const torch::Tensor& frame_mask, LossReduction reduction) {
+  const auto m = frame_mask.to(torch::kBool).to(torch::kFloat);
+  if (reduction == LossReduction::kFrames) return m / m.sum().clamp_min(1);
+  const auto per_sequence = m.sum(1, /*keepdim=*/true);                            // n_b
+  const auto sequences = (per_sequence > 0).sum().clamp_min(1).to(torch::kFloat);  // S
+  return m / (per_sequence.clamp_min(1) * sequences);
+}
+
+torch::Tensor loss_units(const torch::Tensor& frame_mask, LossReduction reduction) {
+  const auto m = frame_mask.to(torch::kBool);
+  return reduction == LossReduction::kFrames ? m : m.any(1, /*keepdim=*/true);
+}
+
 torch::Tensor uncertainty_l1(const torch::Tensor& pred, const torch::Tensor& gt,
-                             const torch::Tensor& sigma, const torch::Tensor& frame_mask) {
+                             const torch::Tensor& sigma, const torch::Tensor& frame_mask,
+                             LossReduction reduction) {
   check_inputs(pred, gt, frame_mask);
   if (sigma.dim() != 1 || sigma.size(0) != pred.size(2)) {
     throw std::invalid_argument("loss: sigma must be [D] = [" + std::to_string(pred.size(2)) +
                                 "], got " + c10::str(sigma.sizes()));
   }
   const auto mask = frame_mask.to(torch::kBool);
-  if (fusable_loss(pred, gt, sigma)) return UncertaintyL1::apply(pred, gt, sigma, mask);
+  // The fused node averages over frames; a per-sequence mean takes the torch path.
+  if (reduction == LossReduction::kFrames && fusable_loss(pred, gt, sigma)) {
+    return UncertaintyL1::apply(pred, gt, sigma, mask);
+  }
   auto s2 = sigma * sigma;
   auto per_frame = (masked_abs_error(pred, gt, mask) / (2 * s2) + torch::log1p(s2)).sum(-1);
-  return masked_mean(per_frame, mask);
+  return reduce_frames(per_frame, mask, reduction);
 }
 
 torch::Tensor frame_l1(const torch::Tensor& pred, const torch::Tensor& gt,
-                       const torch::Tensor& frame_mask) {
+                       const torch::Tensor& frame_mask, LossReduction reduction) {
   check_inputs(pred, gt, frame_mask);
   const auto mask = frame_mask.to(torch::kBool);
-  return masked_mean(masked_abs_error(pred, gt, mask).sum(-1), mask);
+  return reduce_frames(masked_abs_error(pred, gt, mask).sum(-1), mask, reduction);
+}
+
+torch::Tensor reduce_frames(const torch::Tensor& per_frame, const torch::Tensor& frame_mask,
+                            LossReduction reduction) {
+  const auto mask = frame_mask.to(torch::kBool);
+  if (reduction == LossReduction::kFrames) return masked_mean(per_frame, mask);
+  // where, not a product: a NaN on an uncounted frame must not reach the sum.
+  const auto kept = torch::where(mask, per_frame, torch::zeros_like(per_frame));
+  return (kept * frame_weights(mask, reduction).to(per_frame.scalar_type())).sum();
 }
 
 PoseLossImpl::PoseLossImpl(const PoseLossOptions& options_) : options(options_) {
@@ -186,9 +212,9 @@ torch::Tensor PoseLossImpl::forward(const torch::Tensor& pred, const torch::Tens
                                     const torch::Tensor& valid, const torch::Tensor& keymask) {
   const auto mask = loss_frame_mask(valid, keymask, options.frames());
   if (options.weighting() == LossWeighting::kUncertainty) {
-    return uncertainty_l1(pred, gt, sigma, mask);
+    return uncertainty_l1(pred, gt, sigma, mask, options.reduction());
   }
-  return frame_l1(pred, gt, mask);
+  return frame_l1(pred, gt, mask, options.reduction());
 }
 
 std::vector<torch::Tensor> PoseLossImpl::sigma_parameters() const {
@@ -199,7 +225,8 @@ std::vector<torch::Tensor> PoseLossImpl::sigma_parameters() const {
 void PoseLossImpl::pretty_print(std::ostream& stream) const {
   stream << "PoseLoss(D=" << options.pose_dim() << ", weighting="
          << (options.weighting() == LossWeighting::kUncertainty ? "uncertainty" : "none")
-         << ", frames=" << (options.frames() == LossFrames::kAll ? "all" : "non_keyposes") << ")";
+         << ", frames=" << (options.frames() == LossFrames::kAll ? "all" : "non_keyposes")
+         << (options.reduction() == LossReduction::kSequences ? ", reduction=sequences" : "") << ")";
 }
 
 }  // namespace aislib::train

@@ -329,6 +329,8 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
                                          : train::LossWeighting::kUncertainty);
   loss_options.frames(tc.loss_frames == "non_keyposes" ? train::LossFrames::kNonKeyposes
                                                        : train::LossFrames::kAll);
+  loss_options.reduction(tc.loss_reduction == "sequences" ? train::LossReduction::kSequences
+                                                          : train::LossReduction::kFrames);
   train::PoseLoss loss(loss_options);
   auto optimizer = make_optimizer(tc.optim, *model, *loss);
   // Data-parallel (distributed.h): every rank starts from rank 0's weights; only rank 0 writes.
@@ -440,17 +442,16 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
         schedules::derive_seed(tc.seed, static_cast<uint64_t>(st.step) + (1ull << 40)));
     auto out = model->forward_train(batch.masked, batch.target);
     auto l = loss->forward(out.p_pred, batch.target, batch.masked.valid, batch.masked.keymask);
+    const auto frames = loss_frame_mask(batch.masked.valid, batch.masked.keymask, loss->options.frames());
     if (fk) {
-      const auto frames = loss_frame_mask(batch.masked.valid, batch.masked.keymask, loss->options.frames());
       l = l + tc.fk_loss_weight * fk_position_l1(data.normalizer.denormalise(out.p_pred),
                                                  data.normalizer.denormalise(batch.target), fk->layout,
-                                                 fk->position_std, frames);
+                                                 fk->position_std, frames, loss->options.reduction());
     }
     double lv = 0;
-    // Scaled to this rank's share of the global batch's frames (the identity in one process).
-    l = distributed_loss(
-        l, train::loss_frame_mask(batch.masked.valid, batch.masked.keymask, loss->options.frames()),
-        &lv);
+    // Scaled to this rank's share of the global batch's frames or sequences (the identity in one
+    // process).
+    l = distributed_loss(l, train::loss_units(frames, loss->options.reduction()), &lv);
     if (!std::isfinite(lv)) {
       throw core::Error(
           core::ErrorClass::kData,

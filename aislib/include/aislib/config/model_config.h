@@ -92,6 +92,11 @@ struct HeadConfig {
   /// starts at linear interpolation between the keyposes (alpha = w_t; beta ~ 0.02 or offset 0).
   /// Not in the paper (its alpha has no prior); off by default. Other heads refuse it.
   bool interpolation_prior = false;
+  /// ais only. "absolute" (the paper): p_synth = MLP^synth(h). "residual": p_synth = p_interp +
+  /// MLP^synth(h), so p_pred = p_interp + beta (MLP^synth(h)): the synthesis path is a gated offset
+  /// from the learned interpolation; with interpolation_prior its last layer is zero and beta
+  /// starts at 0.5 (bias 0), so the head still starts at linear interpolation. Not in the paper.
+  std::string synthesis = "absolute";
   DiffusionConfig condmdi;  ///< used when name = condmdi
 };
 

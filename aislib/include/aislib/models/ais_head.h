@@ -4,6 +4,7 @@
 // sigmoid(MLP^beta(h)), p_pred = (1 - beta) p_interp + beta p_synth; per frame and per pose
 // dimension (rotations are interpolated in the 6D space like every other slot). With
 // HeadOptions::interpolation_prior (not in the paper) alpha = sigmoid(MLP^alpha(h) + logit(w_t)).
+// With HeadOptions::residual_synthesis (not in the paper) p_synth = p_interp + MLP^synth(h).
 
 #include <torch/nn/pimpl.h>
 

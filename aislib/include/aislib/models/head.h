@@ -53,6 +53,9 @@ struct HeadOptions {
   /// ais, interp_only, interp_offset: start at linear interpolation
   /// (config::HeadConfig::interpolation_prior).
   TORCH_ARG(bool, interpolation_prior) = false;
+  /// ais: p_synth = p_interp + MLP^synth(h) instead of MLP^synth(h)
+  /// (config::HeadConfig::synthesis = residual).
+  TORCH_ARG(bool, residual_synthesis) = false;
   /// The settings of the diffusion head (condmdi); other heads ignore them.
   TORCH_ARG(config::DiffusionConfig, diffusion) = {};
 };

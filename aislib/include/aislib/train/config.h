@@ -62,6 +62,10 @@ struct TrainConfig {
   OptimConfig optim;
   std::string loss = "uncertainty";   ///< uncertainty | l1
   std::string loss_frames = "all";    ///< all | non_keyposes
+  /// frames: one mean over every loss frame of the batch (the default); sequences: each
+  /// sequence's mean, then the mean over sequences, so that a batch's short transitions weigh as
+  /// much as its long ones (train::LossReduction; the FK position loss follows it).
+  std::string loss_reduction = "frames";
   /// Weight of the forward-kinematics position loss (train/fk_loss.h) added to the pose loss;
   /// 0 = off (the paper). Skeleton clips only.
   double fk_loss_weight = 0.0;

@@ -12,6 +12,7 @@
 
 #include "aislib/rig/clip.h"
 #include "aislib/rig/schema.h"
+#include "aislib/train/loss.h"
 
 namespace aislib::train {
 
@@ -31,10 +32,12 @@ struct FkLayout {
 /// gradients flow into the pose).
 torch::Tensor fk_positions(const torch::Tensor& pose, const FkLayout& layout);
 
-/// The position loss of one batch: mean over the frames of `frame_mask` [B, N] of the sum over
-/// J*3 coordinates of |FK(pred) - FK(gt)| / std. pred, gt [B, N, D] unnormalised; std [J*3].
+/// The position loss of one batch: mean over the frames of `frame_mask` [B, N] (reduced as the
+/// pose loss is, train::reduce_frames) of the sum over J*3 coordinates of |FK(pred) - FK(gt)| /
+/// std. pred, gt [B, N, D] unnormalised; std [J*3].
 torch::Tensor fk_position_l1(const torch::Tensor& pred, const torch::Tensor& gt, const FkLayout& layout,
-                             const torch::Tensor& position_std, const torch::Tensor& frame_mask);
+                             const torch::Tensor& position_std, const torch::Tensor& frame_mask,
+                             LossReduction reduction = LossReduction::kFrames);
 
 /// Per-coordinate std [J*3] of the global positions of `poses` (a list of [N, D] unnormalised,
 /// root-relative windows), floored at 1% of the largest so that no coordinate dominates.

@@ -19,6 +19,13 @@ enum class LossFrames {
   kNonKeyposes,  ///< only the frames to in-between
 };
 
+/// How the counted frames of a batch are averaged.
+enum class LossReduction {
+  kFrames,     ///< one mean over every counted frame of the batch (default): long sequences weigh more
+  kSequences,  ///< each sequence's mean over its counted frames, then the mean over the sequences
+               ///< that have any: every sequence (e.g. every transition length) weighs the same
+};
+
 enum class LossWeighting {
   kUncertainty,  ///< learnable sigma_d (default, paper)
   kNone,         ///< plain L1
@@ -30,20 +37,38 @@ struct PoseLossOptions {
   TORCH_ARG(int64_t, pose_dim);
   TORCH_ARG(LossWeighting, weighting) = LossWeighting::kUncertainty;
   TORCH_ARG(LossFrames, frames) = LossFrames::kAll;
+  TORCH_ARG(LossReduction, reduction) = LossReduction::kFrames;
 };
 
 /// The frames that count: valid, and not a keypose when frames = kNonKeyposes. [B, N] bool.
 torch::Tensor loss_frame_mask(const torch::Tensor& valid, const torch::Tensor& keymask,
                               LossFrames frames);
 
+/// The weight of each frame in the batch's loss, [B, N] float32: kFrames, mask / C (C counted
+/// frames); kSequences, mask / (n_b S) (n_b counted frames of sequence b, S sequences with
+/// n_b > 0). The weights sum to 1, or are all 0 when no frame counts.
+torch::Tensor frame_weights(const torch::Tensor& frame_mask, LossReduction reduction);
+
+/// The loss of per_frame [B, N] (a value per frame) over the frames of frame_mask, weighted by
+/// frame_weights: the one reduction of the pose loss and the FK position loss.
+torch::Tensor reduce_frames(const torch::Tensor& per_frame, const torch::Tensor& frame_mask,
+                            LossReduction reduction);
+
+/// What the loss averages over, as a mask whose true entries are counted (for data-parallel
+/// scaling, distributed_loss): the frames (kFrames) or the sequences with a counted frame
+/// ([B, 1], kSequences).
+torch::Tensor loss_units(const torch::Tensor& frame_mask, LossReduction reduction);
+
 /// sum_d (|pred - gt| / (2 sigma^2) + log(1 + sigma^2)) averaged over the frames where
-/// frame_mask [B, N] is true (0 when none is). pred, gt [B, N, D], sigma [D].
+/// frame_mask [B, N] is true (0 when none is), as `reduction` says. pred, gt [B, N, D], sigma [D].
 torch::Tensor uncertainty_l1(const torch::Tensor& pred, const torch::Tensor& gt,
-                             const torch::Tensor& sigma, const torch::Tensor& frame_mask);
+                             const torch::Tensor& sigma, const torch::Tensor& frame_mask,
+                             LossReduction reduction = LossReduction::kFrames);
 
 /// sum_d |pred - gt| averaged over the frames where frame_mask is true (0 when none is).
 torch::Tensor frame_l1(const torch::Tensor& pred, const torch::Tensor& gt,
-                       const torch::Tensor& frame_mask);
+                       const torch::Tensor& frame_mask,
+                       LossReduction reduction = LossReduction::kFrames);
 
 class PoseLossImpl : public torch::nn::Module {
  public:
