@@ -5,7 +5,7 @@
 # hidden layer: depth 2); the other recipe rows change one thing each.
 # `interp_offset_*` is aislib's twin of the independent plain-PyTorch model of
 # scripts/lafan1_reference.py (results/lafan1_reference-*.md): interpolation + offset, plain L1.
-#   ais run experiments/lafan1_heads.yaml scale=quick --jobs 2   # 30 runs, 3 seeds
+#   ais run experiments/lafan1_heads.yaml scale=quick --jobs 2   # 36 runs, 3 seeds
 defaults: base.yaml
 experiment:
   name: lafan1_heads
@@ -50,6 +50,15 @@ experiment:
                                      model.head.interpolation_prior=true, schedule.name=transition,
                                      train.loss=l1, train.loss_frames=non_keyposes,
                                      train.loss_reduction=sequences]
+    # AIS (residual synthesis, linear head, prior) with interp_offset_linear_sequences' plain
+    # training: which of the recipe's other ingredients holds AIS at Interp.
+    ais_plain_sequences: [model.head.name=ais, model.head.mlp.depth=1, model.head.synthesis=residual,
+                          model.head.interpolation_prior=true, schedule.name=transition, train.loss=l1,
+                          train.loss_frames=non_keyposes, train.loss_reduction=sequences]
+    ais_plain_sequences_uncertainty: [model.head.name=ais, model.head.mlp.depth=1,
+                                      model.head.synthesis=residual, model.head.interpolation_prior=true,
+                                      schedule.name=transition, train.loss_frames=non_keyposes,
+                                      train.loss_reduction=sequences]
     interp_offset_linear: [model.head.name=interp_offset, model.head.mlp.depth=1,
                            model.head.interpolation_prior=true, schedule.name=transition,
                            train.loss=l1, train.loss_frames=non_keyposes]
