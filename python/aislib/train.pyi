@@ -55,11 +55,11 @@ class EvalSetData:
 
 class PoseLoss:
     """
-    The paper's loss: L1 with one learnable uncertainty sigma_d per dimension (weighting='uncertainty'), or plain L1 ('none').
+    The paper's loss: L1 with one learnable uncertainty sigma_d per dimension (weighting='uncertainty'), or plain L1 ('none'); averaged over every counted frame (reduction='frames') or per sequence first ('sequences').
     """
     def __call__(self, *args, **kwargs) -> object:
         ...
-    def __init__(self, pose_dim: int, weighting: str = ..., frames: str = ...) -> None:
+    def __init__(self, pose_dim: int, weighting: str = ..., frames: str = ..., reduction: str = ...) -> None:
         ...
     def forward(self, pred: torch.Tensor, gt: torch.Tensor, valid: torch.Tensor, keymask: torch.Tensor) -> torch.Tensor:
         """
