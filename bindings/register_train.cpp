@@ -321,29 +321,8 @@ void register_train(py::module_& root) {
                      "frame (reduction='frames') or per sequence first ('sequences').")
       .def(py::init([](int64_t pose_dim, const std::string& weighting, const std::string& frames,
                        const std::string& reduction) {
-             tr::PoseLossOptions o(pose_dim);
-             if (weighting == "uncertainty") {
-               o.weighting(tr::LossWeighting::kUncertainty);
-             } else if (weighting == "none" || weighting == "l1") {
-               o.weighting(tr::LossWeighting::kNone);
-             } else {
-               raise(PyExc_ValueError, "argument 'weighting': expected 'uncertainty' or 'none'");
-             }
-             if (frames == "all") {
-               o.frames(tr::LossFrames::kAll);
-             } else if (frames == "non_keyposes") {
-               o.frames(tr::LossFrames::kNonKeyposes);
-             } else {
-               raise(PyExc_ValueError, "argument 'frames': expected 'all' or 'non_keyposes'");
-             }
-             if (reduction == "frames") {
-               o.reduction(tr::LossReduction::kFrames);
-             } else if (reduction == "sequences") {
-               o.reduction(tr::LossReduction::kSequences);
-             } else {
-               raise(PyExc_ValueError, "argument 'reduction': expected 'frames' or 'sequences'");
-             }
-             return PyLoss{tr::PoseLoss(o)};
+             // std::invalid_argument (an unknown name) reaches Python as ValueError.
+             return PyLoss{tr::PoseLoss(tr::pose_loss_options(pose_dim, weighting, frames, reduction))};
            }),
            py::arg("pose_dim"), py::arg("weighting") = "uncertainty", py::arg("frames") = "all",
            py::arg("reduction") = "frames")

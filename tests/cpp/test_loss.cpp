@@ -189,3 +189,19 @@ TEST_CASE("sequence reduction: each sequence's mean over its frames, then the me
   CHECK(loss_units(none, LossReduction::kFrames).sum().item<int64_t>() == 2);
   CHECK(frame_weights(torch::zeros({2, 3}, torch::kBool), LossReduction::kSequences).sum().item<double>() == 0);
 }
+
+TEST_CASE("loss options come from their config names; an unknown name lists the choices", "[loss]") {
+  const auto o = pose_loss_options(4, "l1", "non_keyposes", "sequences");
+  CHECK(o.pose_dim() == 4);
+  CHECK(o.weighting() == LossWeighting::kNone);
+  CHECK(o.frames() == LossFrames::kNonKeyposes);
+  CHECK(o.reduction() == LossReduction::kSequences);
+  const auto d = pose_loss_options(4, "uncertainty", "all", "frames");
+  CHECK(d.weighting() == LossWeighting::kUncertainty);
+  CHECK(d.frames() == LossFrames::kAll);
+  CHECK(d.reduction() == LossReduction::kFrames);
+  CHECK_THROWS_WITH(pose_loss_options(4, "l2", "all", "frames"), Catch::Contains("'uncertainty' or 'l1'"));
+  CHECK_THROWS_WITH(pose_loss_options(4, "l1", "some", "frames"), Catch::Contains("'all' or 'non_keyposes'"));
+  CHECK_THROWS_WITH(pose_loss_options(4, "l1", "all", "sequence"),
+                    Catch::Contains("loss reduction") && Catch::Contains("got 'sequence'"));
+}

@@ -154,6 +154,32 @@ torch::Tensor loss_frame_mask(const torch::Tensor& valid, const torch::Tensor& k
   return mask;
 }
 
+PoseLossOptions pose_loss_options(int64_t pose_dim, const std::string& weighting,
+                                  const std::string& frames, const std::string& reduction) {
+  auto unknown = [](const std::string& what, const std::string& got, const std::string& choices) {
+    return std::invalid_argument("loss " + what + ": expected " + choices + ", got '" + got + "'");
+  };
+  PoseLossOptions o(pose_dim);
+  if (weighting == "uncertainty") {
+    o.weighting(LossWeighting::kUncertainty);
+  } else if (weighting == "l1" || weighting == "none") {
+    o.weighting(LossWeighting::kNone);
+  } else {
+    throw unknown("weighting", weighting, "'uncertainty' or 'l1' ('none')");
+  }
+  if (frames == "all" || frames == "non_keyposes") {
+    o.frames(frames == "all" ? LossFrames::kAll : LossFrames::kNonKeyposes);
+  } else {
+    throw unknown("frames", frames, "'all' or 'non_keyposes'");
+  }
+  if (reduction == "frames" || reduction == "sequences") {
+    o.reduction(reduction == "frames" ? LossReduction::kFrames : LossReduction::kSequences);
+  } else {
+    throw unknown("reduction", reduction, "'frames' or 'sequences'");
+  }
+  return o;
+}
+
 torch::Tensor frame_weights(const torch::Tensor& frame_mask, LossReduction reduction) {
   const auto m = frame_mask.to(torch::kBool).to(torch::kFloat);
   if (reduction == LossReduction::kFrames) return m / m.sum().clamp_min(1);

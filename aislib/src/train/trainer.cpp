@@ -324,14 +324,8 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
 
   torch::manual_seed(tc.seed);
   auto model = models::build_model(config.model, data.schema, &data.normalizer);
-  train::PoseLossOptions loss_options(data.schema.pose_dim());
-  loss_options.weighting(tc.loss == "l1" ? train::LossWeighting::kNone
-                                         : train::LossWeighting::kUncertainty);
-  loss_options.frames(tc.loss_frames == "non_keyposes" ? train::LossFrames::kNonKeyposes
-                                                       : train::LossFrames::kAll);
-  loss_options.reduction(tc.loss_reduction == "sequences" ? train::LossReduction::kSequences
-                                                          : train::LossReduction::kFrames);
-  train::PoseLoss loss(loss_options);
+  train::PoseLoss loss(
+      train::pose_loss_options(data.schema.pose_dim(), tc.loss, tc.loss_frames, tc.loss_reduction));
   auto optimizer = make_optimizer(tc.optim, *model, *loss);
   // Data-parallel (distributed.h): every rank starts from rank 0's weights; only rank 0 writes.
   if (group != nullptr) group->broadcast(model->parameters());

@@ -9,6 +9,7 @@
 #include <torch/nn/module.h>
 #include <torch/nn/pimpl.h>
 
+#include <string>
 #include <vector>
 
 namespace aislib::train {
@@ -39,6 +40,12 @@ struct PoseLossOptions {
   TORCH_ARG(LossFrames, frames) = LossFrames::kAll;
   TORCH_ARG(LossReduction, reduction) = LossReduction::kFrames;
 };
+
+/// The options from their config names (train.loss, train.loss_frames, train.loss_reduction):
+/// weighting uncertainty | l1 (or none), frames all | non_keyposes, reduction frames | sequences.
+/// An unknown name throws std::invalid_argument naming the choices.
+PoseLossOptions pose_loss_options(int64_t pose_dim, const std::string& weighting,
+                                  const std::string& frames, const std::string& reduction);
 
 /// The frames that count: valid, and not a keypose when frames = kNonKeyposes. [B, N] bool.
 torch::Tensor loss_frame_mask(const torch::Tensor& valid, const torch::Tensor& keymask,
