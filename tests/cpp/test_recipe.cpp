@@ -5,10 +5,12 @@
 #include <map>
 
 #include "aislib/data/dataset.h"
+#include "aislib/eval/lafan1.h"
 #include "aislib/io/bvh.h"
 #include "aislib/models/builder.h"
 #include "aislib/models/model.h"
 #include "aislib/rig/clip.h"
+#include "aislib/rig/facing.h"
 #include "aislib/rig/masking.h"
 #include "aislib/rig/mirror.h"
 #include "aislib/schedules/registry.h"
@@ -323,4 +325,48 @@ TEST_CASE("AIS residual synthesis: a gated offset from the learned interpolation
     CHECK(torch::allclose(out.p_pred.masked_select(between), blend.masked_select(between), 0, 1e-5));
     CHECK(!torch::allclose(out.p_synth, out.p_interp, 0, 1e-3));
   }
+}
+
+TEST_CASE("facing the root forward turns a window as the LaFAN1 benchmark prepares its windows", "[recipe]") {
+  const auto clip = lafan1_clip(200);
+  eval::Lafan1Skeleton skeleton;
+  // The benchmark's own preprocessing (quaternions, mean root XZ, +X at frame past-1 = 9).
+  const auto bench = eval::lafan1_windows({testing::data_dir() + "/lafan1/ground1_subject5.bvh"}, 65, 40, 10, &skeleton);
+  const int root_t = clip.schema.slice("Hips", "translate").offset;
+  for (int64_t w = 0; w < 3; ++w) {
+    const int64_t start = bench.starts[static_cast<size_t>(w)];
+    const auto window = rig::make_root_relative(clip.pose.narrow(0, start, 65), clip.schema, clip.root_controller);
+    const auto ours = rig::face_root_forward(window, clip.schema, clip.root_controller, 9);
+    auto theirs = eval::lafan1_to_pose(bench.local_quats[w], bench.root_positions[w], skeleton, clip.schema);
+    theirs = rig::make_root_relative(theirs, clip.schema, clip.root_controller).to(torch::kFloat);
+    INFO("window " << w << " at frame " << start);
+    CHECK((ours - window).abs().max().item<double>() > 0.1);  // it did turn
+    // Every joint's 6D rotation (the root's turned, the others local) and the root's path agree.
+    auto rotations = torch::ones({ours.size(1)}, torch::kBool);
+    rotations.narrow(0, root_t, 3).fill_(false);
+    CHECK(torch::allclose(ours.index({torch::indexing::Slice(), rotations}),
+                          theirs.index({torch::indexing::Slice(), rotations}), 0, 1e-4));
+    CHECK(torch::allclose(ours.narrow(1, root_t, 3), theirs.narrow(1, root_t, 3), 0, 1e-2));  // cm
+    // Turning a window that already faces +X changes nothing.
+    CHECK(torch::allclose(rig::face_root_forward(ours, clip.schema, clip.root_controller, 9), ours, 0, 1e-5));
+  }
+  rig::RigSchema translation_only({{"root", {{"translate", rig::AttributeKind::kTranslation}}}});
+  CHECK_THROWS_WITH(rig::face_root_forward(torch::zeros({4, 3}), translation_only, 0, 1),
+                    Catch::Contains("root controller 'root' has no rotation"));
+}
+
+TEST_CASE("data.facing_frame turns the training windows and refits the normaliser on them", "[recipe]") {
+  std::vector<rig::Clip> clips = {lafan1_clip(120, "ground1_subject5"), lafan1_clip(120, "obstacles1_subject5")};
+  auto data = train::prepare_data(clips, 0.0, "obstacles1", 0.0, 0, 50);
+  const auto before = data.normalizer.denormalise(train::window_pose(data, data.train[0], 30, 50));
+  train::set_facing_frame(data, 9, 50);
+  CHECK(data.facing_frame == 9);
+  const auto& c = data.clips[static_cast<size_t>(data.train[0])];
+  const auto after = data.normalizer.denormalise(train::window_pose(data, data.train[0], 30, 50));
+  const auto want = rig::face_root_forward(before, c.schema, c.root_controller, 9);
+  CHECK(torch::allclose(after, want, 0, 1e-3));
+  // The normaliser's root statistics are those of the turned windows.
+  const auto turned = train::training_windows(data, 50);
+  CHECK(torch::allclose(rig::Normalizer::fit(turned, data.schema).normalise(turned[0]),
+                        data.normalizer.normalise(turned[0]), 0, 1e-6));
 }

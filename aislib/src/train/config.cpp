@@ -47,6 +47,11 @@ DataConfig read_data(Section s) {
   c.mirror = s.boolean("mirror", c.mirror);
   c.mirror_world_axis = s.choice("mirror_world_axis", c.mirror_world_axis, {"x", "y", "z"}, "axis");
   c.mirror_local_axis = s.choice("mirror_local_axis", c.mirror_local_axis, {"auto", "x", "y", "z"}, "axis");
+  c.facing_frame = s.integer("facing_frame", c.facing_frame, Bounds<int64_t>::between(-1, 100000));
+  if (c.facing_frame >= c.window) {
+    s.report("facing_frame", "must be below data.window (" + std::to_string(c.window) + "), got " +
+                                 std::to_string(c.facing_frame));
+  }
   if (c.source == "files" && c.paths.empty()) s.report("paths", "data.source is 'files' but no paths are given");
   s.finish();
   return c;
@@ -264,7 +269,8 @@ nlohmann::json to_json(const RunConfig& c) {
                          {"split_seed", c.data.split_seed},
                          {"mirror", c.data.mirror},
                          {"mirror_world_axis", c.data.mirror_world_axis},
-                         {"mirror_local_axis", c.data.mirror_local_axis}};
+                         {"mirror_local_axis", c.data.mirror_local_axis},
+                         {"facing_frame", c.data.facing_frame}};
   const auto& o = c.train.optim;
   nlohmann::json train = {{"steps", c.train.steps},
                           {"batch_size", c.train.batch_size},

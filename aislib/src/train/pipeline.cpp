@@ -11,6 +11,7 @@
 #include "aislib/core/error.h"
 #include "aislib/core/logging.h"
 #include "aislib/data/dataset.h"
+#include "aislib/rig/facing.h"
 #include "aislib/schedules/rng.h"
 
 namespace aislib::train {
@@ -82,7 +83,9 @@ std::vector<torch::Tensor> training_windows(const PreparedData& data, int64_t wi
     const int64_t n = c.num_frames();
     const int64_t len = std::min(window, n);
     for (int64_t s = 0; s + len <= n; s += std::max<int64_t>(1, len / 2)) {
-      windows.push_back(rig::make_root_relative(c.pose.narrow(0, s, len), c.schema, c.root_controller));
+      auto w = rig::make_root_relative(c.pose.narrow(0, s, len), c.schema, c.root_controller);
+      if (data.facing_frame >= 0) w = rig::face_root_forward(w, c.schema, c.root_controller, data.facing_frame);
+      windows.push_back(w);
     }
   }
   return windows;
@@ -100,9 +103,18 @@ void add_mirrored_training_clips(PreparedData& data, const rig::MirrorOptions& o
   if (data.normalizer.constant_slots() != constant) warn_constant_slots(data);
 }
 
+void set_facing_frame(PreparedData& data, int64_t frame, int64_t window) {
+  data.facing_frame = frame;
+  if (frame < 0) return;
+  const auto constant = data.normalizer.constant_slots();
+  data.normalizer = rig::Normalizer::fit(training_windows(data, window), data.schema);
+  if (data.normalizer.constant_slots() != constant) warn_constant_slots(data);
+}
+
 torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int64_t length) {
   const auto& c = data.clips.at(clip);
   auto p = rig::make_root_relative(c.pose.narrow(0, start, length), c.schema, c.root_controller);
+  if (data.facing_frame >= 0) p = rig::face_root_forward(p, c.schema, c.root_controller, data.facing_frame);
   return data.normalizer.normalise(p).contiguous();
 }
 

@@ -549,6 +549,7 @@ PreparedData load_training_data(const RunConfig& config) {
     mirror.local_axis = config.data.mirror_local_axis;
     add_mirrored_training_clips(data, mirror, config.data.window);
   }
+  if (config.data.facing_frame >= 0) set_facing_frame(data, config.data.facing_frame, config.data.window);
   return data;
 }
 

@@ -40,6 +40,10 @@ struct DataConfig {
   bool mirror = false;
   std::string mirror_world_axis = "x";     ///< see rig::MirrorOptions
   std::string mirror_local_axis = "auto";  ///< see rig::MirrorOptions
+  /// Turn every training and validation window about Y so that the root faces +X at this window
+  /// frame (rig::face_root_forward), as the LaFAN1 benchmark prepares its test windows (its frame
+  /// 9, the last context frame); -1 leaves windows as they are. Needs a root rotation.
+  int64_t facing_frame = -1;
 };
 
 struct OptimConfig {

@@ -28,6 +28,9 @@ struct PreparedData {
   std::vector<int> train, val, test;  ///< clip indices
   /// "file:line: cause" of every file that data.on_bad_file: skip left out (meta.json).
   std::vector<std::string> skipped_files;
+  /// Window frame at which window_pose and training_windows turn the root to face +X
+  /// (rig::face_root_forward, data.facing_frame); -1 leaves the windows as they are.
+  int64_t facing_frame = -1;
 };
 
 /// Splits clips (test by pattern or fraction, then validation from the training clips) and fits
@@ -44,12 +47,16 @@ std::vector<torch::Tensor> training_windows(const PreparedData& data, int64_t wi
 /// and refits the normaliser on them all. Validation and test clips stay as they are.
 void add_mirrored_training_clips(PreparedData& data, const rig::MirrorOptions& options, int64_t window);
 
+/// Sets data.facing_frame (-1: off) and refits the normaliser on the turned training windows.
+/// Throws DataError when the rig's root has no rotation.
+void set_facing_frame(PreparedData& data, int64_t frame, int64_t window);
+
 struct DataConfig;
 /// The production-style synthetic clips a data config asks for (data.source = generated).
 std::vector<rig::Clip> generate_training_clips(const DataConfig& config);
 
-/// Frames [start, start+length) of a clip, root-relative to the window's first frame and
-/// normalised: [length, D] float32.
+/// Frames [start, start+length) of a clip, root-relative to the window's first frame, turned to
+/// face +X at data.facing_frame when it is set, and normalised: [length, D] float32.
 torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int64_t length);
 
 /// The clip's production keys inside [start, start+length), shifted to window frames.
