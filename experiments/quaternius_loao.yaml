@@ -26,6 +26,20 @@ experiment:
     ais_bilstm@Standing: [model.head.name=ais, data.test_pattern=_Standing$]
     ais_bilstm@SwordSlash: [model.head.name=ais, data.test_pattern=_SwordSlash$]
     ais_bilstm@Walk: [model.head.name=ais, data.test_pattern=_Walk$]
+    # The LaFAN1 recipe's model and loss (experiments/lafan1.yaml): a linear head that starts at
+    # the interpolation, residual synthesis, plain L1 on the in-betweens averaged per sequence.
+    recipe@Clapping: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Clapping$]
+    recipe@Death: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Death$]
+    recipe@Idle: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Idle$]
+    recipe@Jump: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Jump$]
+    recipe@Punch: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Punch$]
+    recipe@Roll: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Roll$]
+    recipe@Run: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Run$]
+    recipe@RunningJump: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_RunningJump$]
+    recipe@Sitting: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Sitting$]
+    recipe@Standing: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Standing$]
+    recipe@SwordSlash: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_SwordSlash$]
+    recipe@Walk: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Walk$]
 data:
   source: files
   paths: [../../shared/data/quaternius]
