@@ -14,28 +14,30 @@ experiment:
     quick: [train.steps=1500, data.window=65, model.encoder.transformer.width=64,
             model.encoder.transformer.layers=2, model.encoder.transformer.heads=4,
             model.encoder.transformer.feedforward=128]
-    # 3 seeds, a wider model trained 4x longer; one torch thread per run for --jobs 2.
-    medium: ["experiment.seeds=[0,1,2]", train.steps=6000, data.window=65, model.encoder.bilstm.hidden=96,
-             model.head.mlp.width=96, train.val_every=500, train.threads=1,
+    # 3 seeds, a wider model trained about 11x longer (16,000 steps: 20-25 min per run on one
+    # core); one torch thread per run for --jobs 2.
+    medium: ["experiment.seeds=[0,1,2]", train.steps=16000, data.window=65, model.encoder.bilstm.hidden=96,
+             model.head.mlp.width=96, train.val_every=1000, train.threads=1,
              model.encoder.transformer.width=96, model.encoder.transformer.layers=2,
              model.encoder.transformer.heads=4, model.encoder.transformer.feedforward=192]
     paper: [train.steps=50000, data.window=65, model.encoder.bilstm.hidden=256, model.head.mlp.width=256,
             train.val_every=2000, train.batch_size=32]
   # Two rows (issue 18): `ais_bilstm` is the paper-faithful one (the random schedule, r = 0.8);
   # `recipe` adds the LaFAN1 literature's ingredients, and picks its best checkpoint by the LaFAN1
-  # L2P of clips held out of subjects 1-4 (never subject 5); `transformer_recipe` is the recipe on
+  # L2P of clips held out of subjects 1-4 (never subject 5), and turns its training windows to face
+  # +X at frame 9 as the benchmark turns its test windows; `transformer_recipe` is the recipe on
   # the Transformer encoder. What each ingredient gives: experiments/lafan1_ablation.yaml; why the
   # head is linear, its synthesis residual, the loss plain L1 on the transitions and averaged per
   # sequence (not the paper's uncertainty-weighted L1): experiments/lafan1_heads.yaml.
   variants:
     ais_bilstm: [model.head.name=ais]
-    recipe: [model.head.name=ais, schedule.name=transition, data.mirror=true,
+    recipe: [model.head.name=ais, schedule.name=transition, data.mirror=true, data.facing_frame=9,
              model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation_prior=true,
              train.val_metric=lafan1_l2p, model.head.mlp.depth=1, model.head.synthesis=residual,
              train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes]
     # The same recipe on the Transformer encoder (sizes per scale above: about the Bi-LSTM's cost).
     transformer_recipe: [model.encoder.name=transformer, model.head.name=ais, schedule.name=transition,
-                         data.mirror=true, model.time_features=true, train.fk_loss_weight=0.1,
+                         data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1,
                          model.head.interpolation_prior=true, train.val_metric=lafan1_l2p,
                          model.head.mlp.depth=1, model.head.synthesis=residual,
                          train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes]
