@@ -7,13 +7,13 @@ import pytest
 from script_support import load_script
 
 
-def write_run(root, variant, seed, vals, revision="abc1234"):
+def write_run(root, variant, seed, vals, revision="abc1234", key="val_stl1"):
     run = root / variant / f"seed{seed}"
     run.mkdir(parents=True)
     lines = []
     for i, v in enumerate(vals, start=1):
         lines.append(json.dumps({"loss": 1.0, "step": 100 * i}))  # training lines carry no val_stl1
-        lines.append(json.dumps({"best_val_stl1": v, "step": 100 * i, "val_stl1": v}))
+        lines.append(json.dumps({"best_" + key: v, "step": 100 * i, key: v}))
     (run / "metrics.jsonl").write_text("\n".join(lines) + "\n")
     (run / "provenance.json").write_text(json.dumps({"git_revision": revision}))
 
@@ -43,7 +43,7 @@ def test_markdown_and_png(tmp_path, monkeypatch):
     vc.main()
     text = md.read_text()
     assert text.startswith("- written by: `scripts/val_curves.py ")
-    assert "| ais | 1 | 400 | 1.800 | 1.600 | 1.000 | 1.000 | 400 | 37.5 % |" in text
+    assert "| ais | stl1 | 1 | 400 | 1.800 | 1.600 | 1.000 | 1.000 | 400 | 37.5 % |" in text
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -51,3 +51,20 @@ def test_no_runs_is_an_error(tmp_path):
     vc = load_script("val_curves")
     with pytest.raises(SystemExit, match="no run with validation scores"):
         vc.read_runs(tmp_path)
+
+
+def test_each_variant_keeps_its_own_validation_score(tmp_path, monkeypatch):
+    vc = load_script("val_curves")
+    write_run(tmp_path / "runs", "faithful", 0, [2.0, 1.0])
+    write_run(tmp_path / "runs", "recipe", 0, [0.9, 0.8], key="val_lafan1_l2p")
+    keys = {}
+    runs = vc.read_runs(tmp_path / "runs", keys)
+    assert keys == {"faithful": "val_stl1", "recipe": "val_lafan1_l2p"}
+    assert runs["recipe"]["seed0"] == [(100, 0.9), (200, 0.8)]
+    md, png = tmp_path / "out.md", tmp_path / "out.png"
+    monkeypatch.setattr(sys, "argv", ["val_curves.py", str(tmp_path / "runs"), "--markdown", str(md),
+                                      "--png", str(png)])
+    vc.main()
+    text = md.read_text()
+    assert "| recipe | lafan1_l2p | 1 | 200 |" in text and "| faithful | stl1 | 1 | 200 |" in text
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
