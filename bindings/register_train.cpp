@@ -249,6 +249,8 @@ void register_train(py::module_& root) {
       .def_readonly("train", &tr::PreparedData::train)
       .def_readonly("val", &tr::PreparedData::val)
       .def_readonly("test", &tr::PreparedData::test)
+      .def_readonly("facing_frame", &tr::PreparedData::facing_frame,
+                    "window frame at which windows are turned to face +X (-1: not turned)")
       .def_readonly("skipped_files", &tr::PreparedData::skipped_files,
                     "'file:line: cause' of each file data.on_bad_file: skip left out");
   m.def(
@@ -277,7 +279,18 @@ void register_train(py::module_& root) {
         return tr::window_pose(d, clip, start, length);
       },
       py::arg("data"), py::arg("clip"), py::arg("start"), py::arg("length"),
-      "Frames [start, start+length) of a clip, root-relative and normalised: [length, D].");
+      "Frames [start, start+length) of a clip, root-relative, turned to face +X at "
+      "data.facing_frame when it is set, and normalised: [length, D].");
+  m.def(
+      "set_facing_frame",
+      [](tr::PreparedData& d, int64_t frame, int64_t window) {
+        py::gil_scoped_release release;
+        tr::set_facing_frame(d, frame, window);
+      },
+      py::arg("data"), py::arg("frame"), py::arg("window") = 64,
+      "Turn every window the data gives to face +X at `frame` (-1: off), as the LaFAN1 benchmark "
+      "prepares its windows (data.facing_frame), and refit the normaliser on the turned "
+      "training windows of `window` frames.");
 
   py::class_<tr::Batch>(m, "Batch", "A training batch: the masked input and the ground truth.")
       .def_readonly("step", &tr::Batch::step)

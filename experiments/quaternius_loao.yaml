@@ -2,8 +2,8 @@
 # one action of both characters (data.test_pattern is a regular expression: `_Run$` holds out
 # Female_Run and Man_Run, not RunningJump). Prod scores the animator's own keys. A row's figure is
 # over its folds (variants ROW@ACTION); the classical baselines are scored on every fold's test set.
-#   ais run experiments/quaternius_loao.yaml scale=quick --jobs 2    # 12 runs
-#   ais run experiments/quaternius_loao.yaml scale=medium --jobs 2   # 12 folds x 3 seeds
+#   ais run experiments/quaternius_loao.yaml scale=quick --jobs 2    # 36 runs (3 rows x 12 folds)
+#   ais run experiments/quaternius_loao.yaml scale=medium --jobs 2   # 3 rows x 12 folds x 3 seeds
 defaults: base.yaml
 experiment:
   name: quaternius_loao
@@ -40,6 +40,20 @@ experiment:
     recipe@Standing: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Standing$]
     recipe@SwordSlash: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_SwordSlash$]
     recipe@Walk: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, data.test_pattern=_Walk$]
+    # The same, trained on the animator's own keys of the training actions (the production
+    # schedule), the layout Prod tests.
+    recipe_prod@Clapping: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Clapping$]
+    recipe_prod@Death: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Death$]
+    recipe_prod@Idle: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Idle$]
+    recipe_prod@Jump: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Jump$]
+    recipe_prod@Punch: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Punch$]
+    recipe_prod@Roll: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Roll$]
+    recipe_prod@Run: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Run$]
+    recipe_prod@RunningJump: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_RunningJump$]
+    recipe_prod@Sitting: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Sitting$]
+    recipe_prod@Standing: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Standing$]
+    recipe_prod@SwordSlash: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_SwordSlash$]
+    recipe_prod@Walk: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Walk$]
 data:
   source: files
   paths: [../../shared/data/quaternius]

@@ -16,6 +16,7 @@
 #include "aislib/schedules/random.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/schedules/uniform.h"
+#include "aislib/train/pipeline.h"
 #include "support.h"
 
 using namespace aislib;
@@ -476,4 +477,19 @@ TEST_CASE("Quaternius curves: production gives the animator's keys; DBA against 
        << total.precision() << " recall " << total.recall() << " (" << total.matched << " of "
        << total.reference << " keys, " << total.predicted << " DBA keys)");
   CHECK(total.reference > 0);
+}
+
+TEST_CASE("a training window takes the animator's keys inside it, and only its ends between two keys",
+          "[schedules]") {
+  rig::Clip clip;
+  clip.name = "walk";
+  clip.pose = torch::zeros({100, 3});
+  clip.production_keys = {0, 10, 40, 99};
+  ProductionSchedule schedule;
+  Rng rng(0);
+  auto window = torch::zeros({24, 3});
+  // Frames 5..28 hold the key at 10: window frame 5.
+  CHECK(train::window_keys(schedule, clip, 5, window, rng) == std::vector<int64_t>{0, 5, 23});
+  // Frames 12..35 fall between the keys at 10 and 40.
+  CHECK(train::window_keys(schedule, clip, 12, window, rng) == std::vector<int64_t>{0, 23});
 }

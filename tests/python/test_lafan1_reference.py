@@ -77,3 +77,30 @@ def test_aislib_bilstm_is_torch_lstm_at_the_lafan1_shapes(lafan1):
         want = torch.nn.functional.linear(x, params["head.mlp_synth.layers.0.weight"],
                                           params["head.mlp_synth.layers.0.bias"])
     assert (got - want).abs().max().item() < 1e-5
+
+
+def test_set_facing_frame_turns_the_root_to_face_x(lafan1):
+    """After set_facing_frame(9) every window's root faces +X at frame 9: its local +Y axis, rotated
+    by the root rotation (6D: the rotation matrix's first two columns), lies along +X on the ground."""
+    data, _ = lafan1
+    clip = data.train[0]
+    assert data.facing_frame == -1
+    rot = data.schema.slice("Hips", "rotate").offset
+
+    def forward_at_9(d, start):
+        p = d.normalizer.denormalise(aislib.train.window_pose(d, clip, start, 65))
+        six = p[9, rot:rot + 6].double()
+        a, b = six[0:3], six[3:6]  # columns R e_x, R e_y (Gram-Schmidt on a unit-norm input)
+        y = b - (a / a.norm()).dot(b) * (a / a.norm())
+        f = torch.stack([y[0], y[2]])
+        return f / f.norm()
+
+    before = [forward_at_9(data, s) for s in (0, 100, 200)]
+    assert any(abs(f[0].item() - 1.0) > 0.1 for f in before)  # they faced elsewhere
+    aislib.train.set_facing_frame(data, 9, 65)
+    try:
+        assert data.facing_frame == 9
+        for s in (0, 100, 200):
+            assert forward_at_9(data, s).tolist() == pytest.approx([1.0, 0.0], abs=1e-4)
+    finally:
+        aislib.train.set_facing_frame(data, -1, 65)

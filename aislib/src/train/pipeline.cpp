@@ -132,8 +132,11 @@ std::vector<int64_t> window_keys(const schedules::Schedule& schedule, const rig:
   input.pose = pose;
   rig::Clip view;
   if (!clip.production_keys.empty()) {
+    view.name = clip.name;
     view.pose = pose;
     view.production_keys = window_production_keys(clip, start, pose.size(0));
+    // A window that falls between two of the animator's keys has only its ends as keyposes.
+    if (view.production_keys.empty()) view.production_keys = {0};
     input.clip = &view;
   }
   auto keys = schedule.select(input, rng);

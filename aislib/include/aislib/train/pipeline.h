@@ -63,7 +63,8 @@ torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int
 std::vector<int64_t> window_production_keys(const rig::Clip& clip, int64_t start, int64_t length);
 
 /// The schedule's keyposes of one window: `pose` is its window_pose(); the clip's production keys,
-/// when it has some, are shifted to window frames for the `production` schedule. A schedule that
+/// when it has some, are shifted to window frames for the `production` schedule (a window with none
+/// inside gets its two ends, as every schedule's keyposes include them). A schedule that
 /// truncates (Schedule::truncates) also cuts `pose` after its last keypose.
 std::vector<int64_t> window_keys(const schedules::Schedule& schedule, const rig::Clip& clip,
                                  int64_t start, torch::Tensor& pose, schedules::Rng& rng);
