@@ -84,6 +84,12 @@ class PreparedData:
     def clips(self) -> List[aislib.rig.Clip]:
         ...
     @property
+    def facing_frame(self) -> int:
+        """
+        window frame at which windows are turned to face +X (-1: not turned)
+        """
+        ...
+    @property
     def normalizer(self) -> aislib.rig.Normalizer:
         ...
     @property
@@ -288,6 +294,12 @@ def run_experiment(path: str, overrides: object = ..., *, runs_dir: str = ..., r
     """
     ...
 
+def set_facing_frame(data: aislib.train.PreparedData, frame: int, window: int = ...) -> None:
+    """
+    Turn every window the data gives to face +X at `frame` (-1: off), as the LaFAN1 benchmark prepares its windows (data.facing_frame), and refit the normaliser on the turned training windows of `window` frames.
+    """
+    ...
+
 def train(config: object, data: Optional[aislib.train.PreparedData] = ..., *, run_dir: str, resume: bool = ..., quiet: bool = ..., on_log: object = ..., stop_after: int = ...) -> dict:
     """
     Trains with the C++ trainer (as `ais train`): config is a RunConfig, dict, YAML string or path; data defaults to load_training_data(config). on_log(record: dict) is called for every record written to run_dir/metrics.jsonl. Returns {step, best_val_stl1, best_checkpoint, last_checkpoint, finished, ...}; load the model with aislib.load_checkpoint(result['best_checkpoint']).
@@ -302,6 +314,6 @@ def training_batch(data: aislib.train.PreparedData, schedule: aislib.schedules.S
 
 def window_pose(data: aislib.train.PreparedData, clip: int, start: int, length: int) -> torch.Tensor:
     """
-    Frames [start, start+length) of a clip, root-relative and normalised: [length, D].
+    Frames [start, start+length) of a clip, root-relative, turned to face +X at data.facing_frame when it is set, and normalised: [length, D].
     """
     ...

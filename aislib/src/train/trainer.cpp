@@ -519,7 +519,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
   result.data_wait_fraction = elapsed > 0 ? (pipeline.wait_seconds() - wait0) / elapsed : 0;
   if (!result.interrupted) {
     result.finished = true;
-    progress.finish(fmt::format("best val STL1 {:.4f}", st.best_val));
+    progress.finish(fmt::format("best val {} {:.4f}", tc.val_metric == "stl1" ? "STL1" : tc.val_metric, st.best_val));
     if (writer) core::write_file_atomic(dir + "/done", std::to_string(st.step) + "\n");
   }
   return result;
