@@ -369,4 +369,12 @@ TEST_CASE("data.facing_frame turns the training windows and refits the normalise
   const auto turned = train::training_windows(data, 50);
   CHECK(torch::allclose(rig::Normalizer::fit(turned, data.schema).normalise(turned[0]),
                         data.normalizer.normalise(turned[0]), 0, 1e-6));
+  // Turning it off gives the windows and the statistics of before.
+  train::set_facing_frame(data, -1, 50);
+  CHECK(data.facing_frame == -1);
+  CHECK(torch::allclose(data.normalizer.denormalise(train::window_pose(data, data.train[0], 30, 50)), before, 0,
+                        1e-3));
+  const auto plain = train::training_windows(data, 50);
+  CHECK(torch::allclose(rig::Normalizer::fit(plain, data.schema).normalise(plain[0]),
+                        data.normalizer.normalise(plain[0]), 0, 1e-6));
 }

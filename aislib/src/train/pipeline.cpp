@@ -76,6 +76,26 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
   return out;
 }
 
+namespace {
+
+/// Frames [start, start+length) of a clip as the model sees them before normalisation:
+/// root-relative, turned to face +X at data.facing_frame when it is set.
+torch::Tensor relative_window(const PreparedData& data, int clip, int64_t start, int64_t length) {
+  const auto& c = data.clips.at(static_cast<size_t>(clip));
+  auto p = rig::make_root_relative(c.pose.narrow(0, start, length), c.schema, c.root_controller);
+  if (data.facing_frame >= 0) p = rig::face_root_forward(p, c.schema, c.root_controller, data.facing_frame);
+  return p;
+}
+
+/// Refits the normaliser on the training windows; warns when that changes the constant slots.
+void refit_normalizer(PreparedData& data, int64_t window) {
+  const auto constant = data.normalizer.constant_slots();
+  data.normalizer = rig::Normalizer::fit(training_windows(data, window), data.schema);
+  if (data.normalizer.constant_slots() != constant) warn_constant_slots(data);
+}
+
+}  // namespace
+
 std::vector<torch::Tensor> training_windows(const PreparedData& data, int64_t window) {
   std::vector<torch::Tensor> windows;
   for (int i : data.train) {
@@ -83,9 +103,7 @@ std::vector<torch::Tensor> training_windows(const PreparedData& data, int64_t wi
     const int64_t n = c.num_frames();
     const int64_t len = std::min(window, n);
     for (int64_t s = 0; s + len <= n; s += std::max<int64_t>(1, len / 2)) {
-      auto w = rig::make_root_relative(c.pose.narrow(0, s, len), c.schema, c.root_controller);
-      if (data.facing_frame >= 0) w = rig::face_root_forward(w, c.schema, c.root_controller, data.facing_frame);
-      windows.push_back(w);
+      windows.push_back(relative_window(data, i, s, len));
     }
   }
   return windows;
@@ -98,24 +116,18 @@ void add_mirrored_training_clips(PreparedData& data, const rig::MirrorOptions& o
     data.clips.push_back(rig::mirror_clip(data.clips[i], options));
     data.train.push_back(static_cast<int>(data.clips.size()) - 1);
   }
-  const auto constant = data.normalizer.constant_slots();
-  data.normalizer = rig::Normalizer::fit(training_windows(data, window), data.schema);
-  if (data.normalizer.constant_slots() != constant) warn_constant_slots(data);
+  refit_normalizer(data, window);
 }
 
 void set_facing_frame(PreparedData& data, int64_t frame, int64_t window) {
+  if (frame < 0) frame = -1;
+  if (frame == data.facing_frame) return;
   data.facing_frame = frame;
-  if (frame < 0) return;
-  const auto constant = data.normalizer.constant_slots();
-  data.normalizer = rig::Normalizer::fit(training_windows(data, window), data.schema);
-  if (data.normalizer.constant_slots() != constant) warn_constant_slots(data);
+  refit_normalizer(data, window);  // also when turning it off: the statistics were of turned windows
 }
 
 torch::Tensor window_pose(const PreparedData& data, int clip, int64_t start, int64_t length) {
-  const auto& c = data.clips.at(clip);
-  auto p = rig::make_root_relative(c.pose.narrow(0, start, length), c.schema, c.root_controller);
-  if (data.facing_frame >= 0) p = rig::face_root_forward(p, c.schema, c.root_controller, data.facing_frame);
-  return data.normalizer.normalise(p).contiguous();
+  return data.normalizer.normalise(relative_window(data, clip, start, length)).contiguous();
 }
 
 std::vector<int64_t> window_production_keys(const rig::Clip& clip, int64_t start, int64_t length) {

@@ -47,7 +47,8 @@ std::vector<torch::Tensor> training_windows(const PreparedData& data, int64_t wi
 /// and refits the normaliser on them all. Validation and test clips stay as they are.
 void add_mirrored_training_clips(PreparedData& data, const rig::MirrorOptions& options, int64_t window);
 
-/// Sets data.facing_frame (-1: off) and refits the normaliser on the turned training windows.
+/// Sets data.facing_frame (-1: off) and, when it changes, refits the normaliser on the training
+/// windows as they now are.
 /// Throws DataError when the rig's root has no rotation.
 void set_facing_frame(PreparedData& data, int64_t frame, int64_t window);
 
