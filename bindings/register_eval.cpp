@@ -272,16 +272,19 @@ void register_eval(py::module_& root) {
           o.tangents = ev::TangentMode::kAuto;
         } else if (tangents == "clamped") {
           o.tangents = ev::TangentMode::kClamped;
+        } else if (tangents == "incoming") {
+          o.tangents = ev::TangentMode::kIncoming;
         } else {
-          raise(PyExc_ValueError,
-                "argument 'tangents': expected 'auto' or 'clamped', got '" + tangents + "'");
+          raise(PyExc_ValueError, "argument 'tangents': expected 'auto', 'clamped' or 'incoming', got '" +
+                                      tangents + "'");
         }
         o.clamp_tolerance = clamp_tolerance;
         py::gil_scoped_release release;
         return ev::spline(b, o);
       },
       py::arg("batch"), py::arg("tangents") = "auto", py::arg("clamp_tolerance") = 1e-3,
-      "Cubic Hermite spline through the keyposes (Maya-style auto or clamped tangents).");
+      "Cubic Hermite spline through the keyposes (Maya-style auto or clamped tangents, or each\n"
+      "key's incoming secant). batch: MaskedBatch with p_prev, p_next [B, N, D]; returns [B, N, D].");
   m.def("baseline_names", &ev::baseline_names);
 
   py::class_<PyPredictor>(m, "Predictor",
@@ -315,7 +318,7 @@ void register_eval(py::module_& root) {
       },
       py::arg("name"),
       "A classical baseline by name: zero_velocity (step), linear, slerp, spline, "
-      "spline_clamped.");
+      "spline_clamped, spline_incoming.");
 
   // --- evaluator ---
   py::class_<ev::EvalSequence>(m, "EvalSequence",

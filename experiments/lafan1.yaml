@@ -41,7 +41,7 @@ experiment:
                          model.head.interpolation_prior=true, train.val_metric=lafan1_l2p,
                          model.head.mlp.depth=1, model.head.synthesis=residual,
                          train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes]
-  baselines: [zero_velocity, slerp, spline]
+  baselines: [zero_velocity, slerp, spline, spline_incoming]
 data:
   source: files
   paths: [../../shared/data/lafan1]

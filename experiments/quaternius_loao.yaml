@@ -2,8 +2,8 @@
 # one action of both characters (data.test_pattern is a regular expression: `_Run$` holds out
 # Female_Run and Man_Run, not RunningJump). Prod scores the animator's own keys. A row's figure is
 # over its folds (variants ROW@ACTION); the classical baselines are scored on every fold's test set.
-#   ais run experiments/quaternius_loao.yaml scale=quick --jobs 2    # 36 runs (3 rows x 12 folds)
-#   ais run experiments/quaternius_loao.yaml scale=medium --jobs 2   # 3 rows x 12 folds x 3 seeds
+#   ais run experiments/quaternius_loao.yaml scale=quick --jobs 2    # 48 runs (4 rows x 12 folds)
+#   ais run experiments/quaternius_loao.yaml scale=medium --jobs 2   # 4 rows x 12 folds x 3 seeds
 defaults: base.yaml
 experiment:
   name: quaternius_loao
@@ -54,6 +54,21 @@ experiment:
     recipe_prod@Standing: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Standing$]
     recipe_prod@SwordSlash: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_SwordSlash$]
     recipe_prod@Walk: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, data.test_pattern=_Walk$]
+    # recipe_prod on the spline: the head starts at the spline baseline (model.head.interpolation:
+    # spline, docs/models.md), and the start is a candidate for the best checkpoint
+    # (train.val_at_start), so that a fold keeps the spline unless training beats it on validation.
+    spline_prod@Clapping: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Clapping$]
+    spline_prod@Death: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Death$]
+    spline_prod@Idle: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Idle$]
+    spline_prod@Jump: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Jump$]
+    spline_prod@Punch: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Punch$]
+    spline_prod@Roll: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Roll$]
+    spline_prod@Run: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Run$]
+    spline_prod@RunningJump: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_RunningJump$]
+    spline_prod@Sitting: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Sitting$]
+    spline_prod@Standing: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Standing$]
+    spline_prod@SwordSlash: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_SwordSlash$]
+    spline_prod@Walk: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.test_pattern=_Walk$]
 data:
   source: files
   paths: [../../shared/data/quaternius]

@@ -78,6 +78,7 @@ TEST_CASE("model config defaults follow the paper", "[config]") {
   CHECK(c.encoder.bilstm.hidden == 256);
   CHECK(c.head.name == "ais");
   CHECK(c.head.synthesis == "absolute");
+  CHECK(c.head.interpolation == "linear");
   CHECK(c.enforce_keyposes);
   CHECK(c.rig.empty());
 }
@@ -135,6 +136,14 @@ TEST_CASE("cross-key checks: transformer width and heads, rig sources", "[config
   config::Diagnostics residual;
   CHECK(read("model:\n  head: {synthesis: residual}\n", residual).head.synthesis == "residual");
   CHECK(residual.ok());
+  config::Diagnostics spline;
+  read("model:\n  head: {name: direct, interpolation: spline}\n", spline);
+  REQUIRE(paths(spline) == std::vector<std::string>{"model.head.interpolation"});
+  CHECK(spline.issues()[0].message ==
+        "the spline path is for heads with a learned interpolation (ais, interp_only, interp_offset), not 'direct'");
+  config::Diagnostics interp_only;
+  CHECK(read("model:\n  head: {name: interp_only, interpolation: spline}\n", interp_only).head.interpolation == "spline");
+  CHECK(interp_only.ok());
 }
 
 TEST_CASE("overrides, case-insensitive names and the JSON round trip", "[config]") {

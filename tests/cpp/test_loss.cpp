@@ -190,6 +190,38 @@ TEST_CASE("sequence reduction: each sequence's mean over its frames, then the me
   CHECK(frame_weights(torch::zeros({2, 3}, torch::kBool), LossReduction::kSequences).sum().item<double>() == 0);
 }
 
+TEST_CASE("inverse-length reduction: each sequence's mean weighted by 1 / its counted frames",
+          "[loss]") {
+  // Non-keyposes of the example: b0 counts t1, t2 (losses 4, 3: mean 3.5, n = 2), b1 counts t1
+  // (4, n = 1). Weights (1/2, 1/1) / (3/2) = (1/3, 2/3).
+  auto e = example();
+  const auto between = loss_frame_mask(e.valid, e.keymask, LossFrames::kNonKeyposes);
+  CHECK(frame_l1(e.pred, e.gt, between, LossReduction::kInverseLength).item<double>() ==
+        Approx(3.5 / 3.0 + 4.0 * 2.0 / 3.0));
+  const auto w = frame_weights(between, LossReduction::kInverseLength);
+  CHECK(w.sum().item<double>() == Approx(1.0));
+  CHECK(w[0][1].item<double>() == Approx(1.0 / 6.0));  // (1/3) spread over b0's 2 frames
+  CHECK(w[1][1].item<double>() == Approx(2.0 / 3.0));
+  CHECK(w[0][0].item<double>() == 0.0);  // a keypose
+  // Sequences of one length: the same as the plain per-sequence mean.
+  const auto one = torch::tensor({{true, true, false}, {false, true, true}});
+  CHECK(torch::allclose(frame_weights(one, LossReduction::kInverseLength),
+                        frame_weights(one, LossReduction::kSequences)));
+  // The units are the sequences' weights 1 / n_b, for the data-parallel mean.
+  const auto units = loss_units(between, LossReduction::kInverseLength);
+  CHECK(units.sizes() == torch::IntArrayRef({2, 1}));
+  CHECK(units[0][0].item<double>() == Approx(0.5));
+  CHECK(units[1][0].item<double>() == Approx(1.0));
+  CHECK(frame_weights(torch::zeros({2, 3}, torch::kBool), LossReduction::kInverseLength).sum().item<double>() == 0);
+  // The uncertainty loss takes the same weights.
+  PoseLoss loss(PoseLossOptions(4).reduction(LossReduction::kInverseLength).frames(LossFrames::kNonKeyposes));
+  auto pred = e.pred.clone().requires_grad_(true);
+  auto l = loss->forward(pred, e.gt, e.valid, e.keymask);
+  l.backward();
+  CHECK(pred.grad()[1][1][0].abs().item<double>() == Approx(2.0 / 3.0 / 2.0));
+  CHECK(pose_loss_options(4, "l1", "all", "inverse_length").reduction() == LossReduction::kInverseLength);
+}
+
 TEST_CASE("loss options come from their config names; an unknown name lists the choices", "[loss]") {
   const auto o = pose_loss_options(4, "l1", "non_keyposes", "sequences");
   CHECK(o.pose_dim() == 4);

@@ -481,12 +481,38 @@ TEST_CASE("spline baseline: Hermite values, no overshoot, flat extrema, exact on
         eval::spline(rig::make_masked_batch(p, keys, lengths), {eval::TangentMode::kClamped});
     CHECK(clamped[0][4][0].item<double>() > 1.1);
   }
+  SECTION("incoming tangents: the last context frame's velocity, then the transition's secant") {
+    // The LaFAN1 layout: keys 0..3 on p = t^2 / 2 (context), then the target at frame 12 with
+    // value 20. The segment 3 -> 12 leaves frame 3 at the incoming slope p3 - p2 = 2.5 and
+    // reaches 12 at its own secant (20 - 4.5) / 9; by hand, the Hermite basis at s = (t - 3) / 9.
+    auto p = torch::zeros({1, N, 1}, torch::kDouble);
+    for (int64_t t = 0; t < 4; ++t) p[0][t][0] = t * t / 2.0;
+    p[0][12][0] = 20.0;
+    auto keys = rig::keymask_from_indices({0, 1, 2, 3, 12}, N).unsqueeze(0);
+    auto out = eval::spline(rig::make_masked_batch(p, keys, lengths), {eval::TangentMode::kIncoming});
+    const double m0 = 2.5, m1 = (20.0 - 4.5) / 9.0;
+    for (int64_t t = 4; t < 12; ++t) {
+      const double s = (t - 3) / 9.0, s2 = s * s, s3 = s2 * s;
+      const double ref = (2 * s3 - 3 * s2 + 1) * 4.5 + (s3 - 2 * s2 + s) * 9 * m0 +
+                         (-2 * s3 + 3 * s2) * 20.0 + (s3 - s2) * 9 * m1;
+      INFO("frame " << t);
+      CHECK(out[0][t][0].item<double>() == Approx(ref).margin(1e-12));
+    }
+    // Frame 4 continues the context's velocity: about p3 + 2.5 (the cubic terms are small).
+    CHECK(out[0][4][0].item<double>() == Approx(4.5 + 2.5).margin(0.3));
+    // The first key takes the slope to the next key: keys 0 and 12 alone give a straight line
+    // out of 0 (tangent = secant at both ends), i.e. linear interpolation.
+    auto two = rig::keymask_from_indices({0, 12}, N).unsqueeze(0);
+    auto line = eval::spline(rig::make_masked_batch(p, two, lengths), {eval::TangentMode::kIncoming});
+    for (int64_t t = 0; t <= 12; ++t) CHECK(line[0][t][0].item<double>() == Approx(20.0 * t / 12).margin(1e-12));
+  }
 }
 
 TEST_CASE("baselines are found by name, case-insensitively, with a list of names on error",
           "[baselines]") {
   CHECK(eval::baseline_names() ==
-        std::vector<std::string>{"zero_velocity", "linear", "slerp", "spline", "spline_clamped"});
+        std::vector<std::string>{"zero_velocity", "linear", "slerp", "spline", "spline_clamped",
+                                 "spline_incoming"});
   auto p = torch::arange(5, torch::kDouble).view({1, 5, 1});
   auto batch = rig::make_masked_batch(p, torch::zeros({1, 5}, torch::kBool),
                                       torch::tensor(std::vector<int64_t>{5}));
@@ -495,7 +521,7 @@ TEST_CASE("baselines are found by name, case-insensitively, with a list of names
   CHECK(torch::equal(eval::make_baseline("Linear")(batch, schema), p));
   CHECK_THROWS_WITH(eval::make_baseline("cubic"),
                     "unknown baseline 'cubic' (known: zero_velocity, linear, slerp, spline, "
-                    "spline_clamped, step)");
+                    "spline_clamped, spline_incoming, step)");
 }
 
 // ------------------------------------------------------------------------------------------------

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "aislib/data/dataset.h"
+#include "aislib/eval/baselines.h"
 #include "aislib/eval/lafan1.h"
 #include "aislib/io/bvh.h"
 #include "aislib/models/builder.h"
@@ -325,6 +326,51 @@ TEST_CASE("AIS residual synthesis: a gated offset from the learned interpolation
     CHECK(torch::allclose(out.p_pred.masked_select(between), blend.masked_select(between), 0, 1e-5));
     CHECK(!torch::allclose(out.p_synth, out.p_interp, 0, 1e-3));
   }
+}
+
+TEST_CASE("the spline interpolation path starts the learned heads at the spline baseline", "[recipe]") {
+  const auto schema = rotation_and_translation();
+  auto poses = torch::randn({2, 12, 9});
+  const auto batch = three_keyposes(poses);
+  const auto spline = eval::spline(batch);
+  const auto w = batch.w.unsqueeze(-1);
+  const auto linear = batch.p_prev + w * (batch.p_next - batch.p_prev);
+  REQUIRE(!torch::allclose(spline, linear, 0, 1e-3));  // the example tells the two apart
+  const auto between = (~batch.keymask).unsqueeze(-1).expand_as(spline);
+  for (const std::string head : {"ais", "ais_residual", "interp_only", "interp_offset"}) {
+    INFO(head);
+    auto c = prior_config();
+    c.head.mlp.depth = 1;
+    c.head.name = head == "ais_residual" ? "ais" : head;
+    if (head == "ais_residual") c.head.synthesis = "residual";
+    c.head.interpolation = "spline";
+    torch::manual_seed(0);
+    auto model = models::build_model(c, schema);
+    auto out = model->forward(batch);
+    // alpha = w_t at the start, so p_interp is the spline; keyposes stay exact.
+    CHECK(torch::allclose(out.p_interp, spline, 0, 1e-5));
+    CHECK(torch::equal(out.p_pred.masked_select(~between), poses.masked_select(~between)));
+    if (head != "ais") CHECK(torch::allclose(out.p_pred, spline, 0, 1e-5));  // zero offset / beta 0.5 of 0
+    // alpha still learns: the loss reaches MLP^alpha through the spline path.
+    (out.p_pred - poses).abs().sum().backward();
+    CHECK(model->head->named_parameters()["mlp_alpha.layers.0.weight"].grad().abs().sum().item<double>() > 0);
+    // Away from initialisation p_interp = spline + lerp(alpha) - lerp(w): alpha retimes the spline.
+    torch::NoGradGuard no_grad;
+    for (auto& p : model->parameters()) p.add_(torch::randn_like(p) * 0.3);
+    out = model->forward(batch);
+    const auto retimed = spline + (batch.p_next - batch.p_prev) * (out.alpha - w);
+    CHECK(torch::allclose(out.p_interp.masked_select(between), retimed.masked_select(between), 0, 1e-5));
+  }
+  // spline_incoming: the spline with each key's incoming secant.
+  auto c = prior_config();
+  c.head.mlp.depth = 1;
+  c.head.synthesis = "residual";
+  c.head.interpolation = "spline_incoming";
+  auto model = models::build_model(c, schema);
+  torch::NoGradGuard no_grad;
+  const auto incoming = eval::spline(batch, {eval::TangentMode::kIncoming});
+  REQUIRE(!torch::allclose(incoming, spline, 0, 1e-3));
+  CHECK(torch::allclose(model->forward(batch).p_pred, incoming, 0, 1e-5));
 }
 
 TEST_CASE("facing the root forward turns a window as the LaFAN1 benchmark prepares its windows", "[recipe]") {

@@ -20,6 +20,7 @@
 #include "aislib/geometry/rotations.h"
 #include "aislib/schedules/eval_sets.h"
 #include "aislib/io/curves.h"
+#include "aislib/models/checkpoint.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/train/config.h"
 #include "aislib/train/experiment.h"
@@ -187,6 +188,53 @@ TEST_CASE(
   const auto ais_prop = subject.predictor(batch, data.schema).index_select(2, slots);
   const auto slerp_prop = eval::make_baseline("slerp")(batch, data.schema).index_select(2, slots);
   CHECK(torch::allclose(ais_prop, slerp_prop, 1e-5, 1e-5));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("train.val_at_start: the starting model is a candidate for the best checkpoint", "[train]") {
+  std::vector<rig::Clip> clips;
+  for (int i = 0; i < 6; ++i) clips.push_back(prop_clip("clip" + std::to_string(i), 60, i, false));
+  auto data = train::prepare_data(std::move(clips), 0.0, "clip5", 0.2, 0, 32);
+  REQUIRE(!data.val.empty());
+  const auto dir = train_temp_dir("val_at_start");
+  // A head that starts at the spline baseline, and a learning rate of 1 that wrecks it within
+  // two steps: the start must stay the best checkpoint.
+  const std::string text =
+      "name: start\n"
+      "data: {window: 32, eval_window: 32, eval_stride: 32}\n"
+      "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 8}}\n"
+      "  head: {name: ais, interpolation_prior: true, interpolation: spline, synthesis: residual,\n"
+      "         mlp: {depth: 1}}\n"
+      "schedule: {name: production}\n"
+      "train: {steps: 4, batch_size: 4, val_every: 2, log_every: 2, threads: 1, workers: 1,\n"
+      "        loss: l1, optim: {lr: 1.0, warmup_steps: 0, grad_clip: 0}";
+  auto validations = [&](const std::string& run, const std::string& extra) {
+    const auto config = train::read_run_config(config::Document::from_string(text + extra + "}\n"));
+    train::TrainerOptions options;
+    options.run_dir = dir + "/" + run;
+    options.quiet = true;
+    const auto result = train::train(config, data, options);
+    REQUIRE(result.finished);
+    std::vector<std::pair<int64_t, double>> records;
+    std::ifstream in(dir + "/" + run + "/metrics.jsonl");
+    for (std::string line; std::getline(in, line);) {
+      const auto r = nlohmann::json::parse(line);
+      if (r.contains("val_stl1")) records.emplace_back(r["step"].get<int64_t>(), r["val_stl1"].get<double>());
+    }
+    return std::make_pair(records, result.best_val_stl1);
+  };
+  const auto [with, best] = validations("with", ", val_at_start: true");
+  REQUIRE(with.size() == 3);
+  CHECK(with[0].first == 0);
+  CHECK(with[1].first == 2);
+  CHECK(with[2].first == 4);
+  CHECK(with[1].second > with[0].second);  // training made it worse
+  CHECK(best == with[0].second);
+  CHECK(models::load_checkpoint(dir + "/with/best.ckpt").metadata["step"] == 0);
+  // Off (the default): the first validation is after val_every steps.
+  const auto without = validations("without", "").first;
+  REQUIRE(without.size() == 2);
+  CHECK(without[0].first == 2);
   fs::remove_all(dir);
 }
 

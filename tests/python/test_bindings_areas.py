@@ -94,6 +94,16 @@ def test_schema_normalizer_and_masking():
     assert torch.allclose(lin[0, 5], 0.8 * poses[0, 4] + 0.2 * poses[0, 9], atol=1e-6)
     assert aislib.eval.slerp(mb, schema).shape == (2, 10, 9)
     assert aislib.eval.spline(mb).shape == (2, 10, 9)
+    # Incoming tangents: the segment 4 -> 9 leaves key 4 along the secant from key 0.
+    inc = aislib.eval.spline(mb, tangents="incoming")
+    m0, m1 = (poses[0, 4] - poses[0, 0]) / 4, (poses[0, 9] - poses[0, 4]) / 5
+    s = 0.2
+    ref = ((2 * s**3 - 3 * s**2 + 1) * poses[0, 4] + (s**3 - 2 * s**2 + s) * 5 * m0
+           + (-2 * s**3 + 3 * s**2) * poses[0, 9] + (s**3 - s**2) * 5 * m1)
+    assert torch.allclose(inc[0, 5], ref, atol=1e-5)
+    assert torch.allclose(aislib.eval.baseline("spline_incoming")(mb, schema), inc)
+    with pytest.raises(ValueError, match="'auto', 'clamped' or 'incoming'"):
+        aislib.eval.spline(mb, tangents="cubic")
     assert aislib.eval.baseline("slerp")(mb, schema).shape == (2, 10, 9)
 
 

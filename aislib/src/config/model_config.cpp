@@ -194,6 +194,13 @@ ModelConfig read_model_config(Section model, const ModelChoices& choices) {
   if (c.head.synthesis == "residual" && c.head.name != "ais") {
     head.report("synthesis", "residual synthesis is for the ais head only, not '" + c.head.name + "'");
   }
+  c.head.interpolation =
+      head.choice("interpolation", c.head.interpolation, {"linear", "spline", "spline_incoming"}, "interpolation path");
+  if (c.head.interpolation != "linear" &&
+      std::find(learned_interpolation.begin(), learned_interpolation.end(), c.head.name) == learned_interpolation.end()) {
+    head.report("interpolation", "the spline path is for heads with a learned interpolation (ais, interp_only, interp_offset), not '" +
+                                     c.head.name + "'");
+  }
   head.finish();
 
   c.enforce_keyposes = model.boolean("enforce_keyposes", c.enforce_keyposes);
@@ -274,7 +281,8 @@ nlohmann::json to_json(const ModelConfig& c) {
           {"uncond_prob", df.uncond_prob},
           {"seed", df.seed}}},
         {"interpolation_prior", c.head.interpolation_prior},
-        {"synthesis", c.head.synthesis}}},
+        {"synthesis", c.head.synthesis},
+        {"interpolation", c.head.interpolation}}},
       {"enforce_keyposes", c.enforce_keyposes},
       {"time_features", c.time_features},
       {"recentre", c.recentre},

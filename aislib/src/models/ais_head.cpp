@@ -189,14 +189,15 @@ ModelOutput AisHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch&
   if (options.interpolation_prior()) a = a + interpolation_prior_logits(batch, a.scalar_type());
   if (options.residual_synthesis()) {
     out.alpha = torch::sigmoid(a);
-    out.p_interp = lerp_keyposes(batch.p_prev, batch.p_next, out.alpha);
+    out.p_interp = interpolation_path(batch, out.alpha, options);
     out.beta = torch::sigmoid(b);
     out.p_synth = out.p_interp + s;
     out.p_pred = out.p_interp + out.beta * s;  // = lerp(p_interp, p_synth, beta)
     return out;
   }
   out.p_synth = s;
-  if (blend_fusable({a, s, b, batch.p_prev, batch.p_next})) {
+  // The fused blend interpolates linearly; the spline path takes the torch ops.
+  if (!options.spline_interpolation() && blend_fusable({a, s, b, batch.p_prev, batch.p_next})) {
     auto blended = AisBlend::apply(a, s, b, batch.p_prev, batch.p_next);
     out.alpha = blended[0];
     out.p_interp = blended[1];
@@ -205,7 +206,7 @@ ModelOutput AisHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch&
     return out;
   }
   out.alpha = torch::sigmoid(a);
-  out.p_interp = lerp_keyposes(batch.p_prev, batch.p_next, out.alpha);
+  out.p_interp = interpolation_path(batch, out.alpha, options);
   out.beta = torch::sigmoid(b);
   out.p_pred = lerp_keyposes(out.p_interp, out.p_synth, out.beta);
   return out;

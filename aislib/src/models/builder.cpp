@@ -75,6 +75,9 @@ HeadOptions head_options(const config::HeadConfig& head, int64_t hidden_dim,
       .mlp_dropout(head.mlp.dropout)
       .interpolation_prior(head.interpolation_prior)
       .residual_synthesis(head.synthesis == "residual")
+      .spline_interpolation(head.interpolation != "linear")
+      .spline_tangents(head.interpolation == "spline_incoming" ? rig::TangentMode::kIncoming
+                                                               : rig::TangentMode::kAuto)
       .diffusion(head.condmdi);
 }
 

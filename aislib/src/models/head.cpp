@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "aislib/rig/keypose_spline.h"
+
 namespace aislib::models {
 
 PoseLayout PoseLayout::from_schema(const rig::RigSchema& schema) {
@@ -39,7 +41,11 @@ void print_head(std::ostream& stream, const std::string& name, const HeadOptions
          << " 6D blocks, mlp: depth=" << options.mlp_depth() << ", width=" << options.mlp_width()
          << ", activation=" << options.mlp_activation() << ", dropout=" << options.mlp_dropout()
          << (options.interpolation_prior() ? ", interpolation_prior" : "")
-         << (options.residual_synthesis() ? ", residual_synthesis" : "") << ")";
+         << (options.residual_synthesis() ? ", residual_synthesis" : "")
+         << (!options.spline_interpolation()                            ? ""
+             : options.spline_tangents() == rig::TangentMode::kIncoming ? ", interpolation=spline_incoming"
+                                                                        : ", interpolation=spline")
+         << ")";
 }
 
 torch::Tensor interpolation_prior_logits(const rig::MaskedBatch& batch, torch::ScalarType type) {
@@ -57,6 +63,21 @@ void zero_last_layer(Mlp& mlp, double bias) {
 torch::Tensor lerp_keyposes(const torch::Tensor& p_prev, const torch::Tensor& p_next,
                             const torch::Tensor& a) {
   return p_prev + a * (p_next - p_prev);
+}
+
+torch::Tensor interpolation_path(const rig::MaskedBatch& batch, const torch::Tensor& alpha,
+                                 const HeadOptions& options) {
+  auto path = lerp_keyposes(batch.p_prev, batch.p_next, alpha);
+  if (!options.spline_interpolation()) return path;
+  torch::Tensor offset;
+  {
+    // A fixed offset from the keyposes alone: no gradient flows into it.
+    torch::NoGradGuard no_grad;
+    const auto w = batch.w.to(batch.p_prev.scalar_type()).unsqueeze(-1);
+    offset = rig::keypose_spline(batch, {options.spline_tangents()}) -
+             lerp_keyposes(batch.p_prev, batch.p_next, w);
+  }
+  return path + offset.to(path.scalar_type());
 }
 
 }  // namespace aislib::models

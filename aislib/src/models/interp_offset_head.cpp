@@ -16,7 +16,7 @@ ModelOutput InterpOffsetHeadImpl::forward(const torch::Tensor& h, const rig::Mas
   auto a = mlp_alpha->forward(h);
   if (options.interpolation_prior()) a = a + interpolation_prior_logits(batch, a.scalar_type());
   out.alpha = torch::sigmoid(a);
-  out.p_interp = lerp_keyposes(batch.p_prev, batch.p_next, out.alpha);
+  out.p_interp = interpolation_path(batch, out.alpha, options);
   out.p_synth = mlp_synth->forward(h);
   out.p_pred = out.p_interp + out.p_synth;
   return out;

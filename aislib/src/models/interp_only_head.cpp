@@ -12,7 +12,7 @@ ModelOutput InterpOnlyHeadImpl::forward(const torch::Tensor& h, const rig::Maske
   auto a = mlp_alpha->forward(h);
   if (options.interpolation_prior()) a = a + interpolation_prior_logits(batch, a.scalar_type());
   out.alpha = torch::sigmoid(a);
-  out.p_interp = lerp_keyposes(batch.p_prev, batch.p_next, out.alpha);
+  out.p_interp = interpolation_path(batch, out.alpha, options);
   out.p_pred = out.p_interp;
   return out;
 }

@@ -77,10 +77,11 @@ TrainConfig read_train(Section s) {
   o.finish();
   c.loss = s.choice("loss", c.loss, {"uncertainty", "l1"}, "loss");
   c.loss_frames = s.choice("loss_frames", c.loss_frames, {"all", "non_keyposes"}, "loss frame set");
-  c.loss_reduction = s.choice("loss_reduction", c.loss_reduction, {"frames", "sequences"}, "loss reduction");
+  c.loss_reduction = s.choice("loss_reduction", c.loss_reduction, {"frames", "sequences", "inverse_length"}, "loss reduction");
   c.fk_loss_weight = s.number("fk_loss_weight", c.fk_loss_weight, Bounds<double>::at_least(0.0));
   c.val_metric = s.choice("val_metric", c.val_metric, {"stl1", "lafan1_l2p"}, "validation metric");
   c.val_every = s.integer("val_every", c.val_every, Bounds<int64_t>::at_least(1));
+  c.val_at_start = s.boolean("val_at_start", c.val_at_start);
   c.log_every = s.integer("log_every", c.log_every, Bounds<int64_t>::at_least(1));
   c.early_stop_patience = s.integer("early_stop_patience", 0, Bounds<int64_t>::at_least(0));
   c.seed = static_cast<uint64_t>(s.integer("seed", 0, Bounds<int64_t>::at_least(0)));
@@ -292,6 +293,7 @@ nlohmann::json to_json(const RunConfig& c) {
                           {"fk_loss_weight", c.train.fk_loss_weight},
                           {"val_metric", c.train.val_metric},
                           {"val_every", c.train.val_every},
+                          {"val_at_start", c.train.val_at_start},
                           {"log_every", c.train.log_every},
                           {"early_stop_patience", c.train.early_stop_patience},
                           {"seed", c.train.seed},

@@ -195,8 +195,9 @@ torch::Tensor distributed_loss(const torch::Tensor& local_mean, const torch::Ten
     if (global_value) *global_value = local_mean.item<double>();
     return local_mean;
   }
-  // [local frames, local frames * local mean] summed over ranks: [C, total loss].
-  const double count = frame_mask.to(torch::kBool).sum().item<double>();
+  // [local units, local units * local mean] summed over ranks: [C, total loss]. The units are
+  // counted (a bool mask) or weighted (train::loss_units' 1 / n_b).
+  const double count = frame_mask.to(torch::kDouble).sum().item<double>();
   auto buf = torch::tensor({count, count * local_mean.item<double>()}, torch::kDouble);
   g->all_reduce_sum(buf);
   const double global_count = buf[0].item<double>();

@@ -172,10 +172,14 @@ PoseLossOptions pose_loss_options(int64_t pose_dim, const std::string& weighting
   } else {
     throw unknown("frames", frames, "'all' or 'non_keyposes'");
   }
-  if (reduction == "frames" || reduction == "sequences") {
-    o.reduction(reduction == "frames" ? LossReduction::kFrames : LossReduction::kSequences);
+  if (reduction == "frames") {
+    o.reduction(LossReduction::kFrames);
+  } else if (reduction == "sequences") {
+    o.reduction(LossReduction::kSequences);
+  } else if (reduction == "inverse_length") {
+    o.reduction(LossReduction::kInverseLength);
   } else {
-    throw unknown("reduction", reduction, "'frames' or 'sequences'");
+    throw unknown("reduction", reduction, "'frames', 'sequences' or 'inverse_length'");
   }
   return o;
 }
@@ -183,14 +187,18 @@ PoseLossOptions pose_loss_options(int64_t pose_dim, const std::string& weighting
 torch::Tensor frame_weights(const torch::Tensor& frame_mask, LossReduction reduction) {
   const auto m = frame_mask.to(torch::kBool).to(torch::kFloat);
   if (reduction == LossReduction::kFrames) return m / m.sum().clamp_min(1);
-  const auto per_sequence = m.sum(1, /*keepdim=*/true);                            // n_b
-  const auto sequences = (per_sequence > 0).sum().clamp_min(1).to(torch::kFloat);  // S
-  return m / (per_sequence.clamp_min(1) * sequences);
+  const auto per_sequence = m.sum(1, /*keepdim=*/true).clamp_min(1);  // n_b
+  const auto units = loss_units(frame_mask, reduction).to(torch::kFloat);
+  // kSequences: 1 / (n_b S); kInverseLength: (1 / n_b) / sum_b' (1 / n_b'), spread over n_b frames.
+  return m * units / (per_sequence * units.sum().clamp_min(1e-12));
 }
 
 torch::Tensor loss_units(const torch::Tensor& frame_mask, LossReduction reduction) {
   const auto m = frame_mask.to(torch::kBool);
-  return reduction == LossReduction::kFrames ? m : m.any(1, /*keepdim=*/true);
+  if (reduction == LossReduction::kFrames) return m;
+  const auto any = m.any(1, /*keepdim=*/true);
+  if (reduction == LossReduction::kSequences) return any;
+  return any.to(torch::kFloat) / m.sum(1, /*keepdim=*/true).clamp_min(1).to(torch::kFloat);
 }
 
 torch::Tensor uncertainty_l1(const torch::Tensor& pred, const torch::Tensor& gt,
@@ -252,7 +260,10 @@ void PoseLossImpl::pretty_print(std::ostream& stream) const {
   stream << "PoseLoss(D=" << options.pose_dim() << ", weighting="
          << (options.weighting() == LossWeighting::kUncertainty ? "uncertainty" : "none")
          << ", frames=" << (options.frames() == LossFrames::kAll ? "all" : "non_keyposes")
-         << (options.reduction() == LossReduction::kSequences ? ", reduction=sequences" : "") << ")";
+         << (options.reduction() == LossReduction::kSequences        ? ", reduction=sequences"
+             : options.reduction() == LossReduction::kInverseLength ? ", reduction=inverse_length"
+                                                                     : "")
+         << ")";
 }
 
 }  // namespace aislib::train

@@ -132,7 +132,9 @@ std::optional<eval::Lafan1Benchmark> lafan1_validation(const RunConfig& config, 
   return eval::load_lafan1(files_of(data.train), files_of(data.val));
 }
 
-double validate_lafan1(models::ModelImpl& model, const eval::Lafan1Benchmark& bench, const PreparedData& data) {
+/// The LaFAN1 L2P of the validation clips averaged over the gaps; `per_gap` gets each gap's.
+double validate_lafan1(models::ModelImpl& model, const eval::Lafan1Benchmark& bench, const PreparedData& data,
+                       nlohmann::json& per_gap) {
   const bool was_training = model.is_training();
   model.eval();
   eval::Predictor predictor = [&model](const rig::MaskedBatch& batch, const rig::RigSchema&) {
@@ -141,7 +143,10 @@ double validate_lafan1(models::ModelImpl& model, const eval::Lafan1Benchmark& be
   };
   double total = 0;
   const auto results = eval::evaluate_lafan1(bench, eval::lafan1_from_predictor(predictor, data.schema, data.normalizer));
-  for (const auto& r : results) total += r.l2p;
+  for (const auto& r : results) {
+    total += r.l2p;
+    per_gap["val_lafan1_l2p_gap" + std::to_string(r.gap)] = r.l2p;
+  }
   model.train(was_training);
   return results.empty() ? 0.0 : total / static_cast<double>(results.size());
 }
@@ -417,6 +422,38 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
   int64_t steps_here = 0;
   double loss_sum = 0;
   int64_t loss_count = 0;
+  // One validation: the best checkpoint and early stopping. Returns true to stop early.
+  auto validate_now = [&]() {
+    nlohmann::json per_gap = nlohmann::json::object();
+    const double v = val_lafan1 ? validate_lafan1(*model, *val_lafan1, data, per_gap) : validate(*model, val);
+    const bool improved = v < st.best_val;
+    if (improved) {
+      st.best_val = v;
+      st.bad_validations = 0;
+    } else {
+      ++st.bad_validations;
+    }
+    nlohmann::json rec = {{"step", st.step}, {"val_" + tc.val_metric, v}, {"best_val_" + tc.val_metric, st.best_val}};
+    rec.update(per_gap);  // lafan1_l2p: each gap's L2P too
+    if (writer) append_jsonl(metrics_path, rec);
+    if (options.on_log && writer) options.on_log(rec);
+    save("validation");
+    if (improved && writer) {
+      models::save_checkpoint(dir + "/best.ckpt", *model, config.model, data.schema,
+                              &data.normalizer,
+                              {{"step", st.step}, {"val_" + tc.val_metric, v}, {"run", config.name}});
+    }
+    if (tc.early_stop_patience > 0 && st.bad_validations >= tc.early_stop_patience) {
+      result.stopped_early = true;
+      core::log_info("early stop at step {}: no improvement in {} validations", st.step,
+                     st.bad_validations);
+      return true;
+    }
+    return false;
+  };
+  // The starting model is a candidate too (train.val_at_start): a head that starts at a baseline
+  // then keeps it unless training beats it on validation.
+  if (tc.val_at_start && st.step == 0) validate_now();
   while (st.step < tc.steps) {
     bool stop =
         g_signal.load() != 0 || (options.stop_after > 0 && steps_here >= options.stop_after);
@@ -484,31 +521,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
     }
     progress.update(st.step, fmt::format("loss {:.4f} lr {:.2e}", lv, lr),
                     static_cast<double>(steps_here * tc.batch_size));
-    if (st.step % tc.val_every == 0 || st.step == tc.steps) {
-      const double v = val_lafan1 ? validate_lafan1(*model, *val_lafan1, data) : validate(*model, val);
-      const bool improved = v < st.best_val;
-      if (improved) {
-        st.best_val = v;
-        st.bad_validations = 0;
-      } else {
-        ++st.bad_validations;
-      }
-      nlohmann::json rec = {{"step", st.step}, {"val_" + tc.val_metric, v}, {"best_val_" + tc.val_metric, st.best_val}};
-      if (writer) append_jsonl(metrics_path, rec);
-      if (options.on_log && writer) options.on_log(rec);
-      save("validation");
-      if (improved && writer) {
-        models::save_checkpoint(dir + "/best.ckpt", *model, config.model, data.schema,
-                                &data.normalizer,
-                                {{"step", st.step}, {"val_" + tc.val_metric, v}, {"run", config.name}});
-      }
-      if (tc.early_stop_patience > 0 && st.bad_validations >= tc.early_stop_patience) {
-        result.stopped_early = true;
-        core::log_info("early stop at step {}: no improvement in {} validations", st.step,
-                       st.bad_validations);
-        break;
-      }
-    }
+    if ((st.step % tc.val_every == 0 || st.step == tc.steps) && validate_now()) break;
   }
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -97,6 +97,15 @@ struct HeadConfig {
   /// from the learned interpolation; with interpolation_prior its last layer is zero and beta
   /// starts at 0.5 (bias 0), so the head still starts at linear interpolation. Not in the paper.
   std::string synthesis = "absolute";
+  /// ais, interp_only, interp_offset. "linear" (the paper): p_interp = (1 - alpha) p_prev +
+  /// alpha p_next. "spline": p_interp adds the spline baseline's offset from linear interpolation
+  /// (eval::spline, auto tangents, minus the linear interpolation at w_t), so that with
+  /// interpolation_prior the head starts at the spline baseline and alpha still retimes between
+  /// the keyposes. For keys as an animator sets them, whose in-betweens a DCC draws as splines.
+  /// "spline_incoming": the same with each key's incoming secant as its tangent
+  /// (eval::spline_incoming): after LaFAN1's context frames, the context's velocity. Not in the
+  /// paper.
+  std::string interpolation = "linear";
   DiffusionConfig condmdi;  ///< used when name = condmdi
 };
 

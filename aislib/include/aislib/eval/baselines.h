@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "aislib/rig/keypose_spline.h"
 #include "aislib/rig/masking.h"
 #include "aislib/rig/schema.h"
 
@@ -31,30 +32,17 @@ torch::Tensor linear(const rig::MaskedBatch& batch);
 /// 10+n this is the benchmark's "Interp" baseline (w_t = linspace(0, 1, n+2) without the ends).
 torch::Tensor slerp(const rig::MaskedBatch& batch, const rig::RigSchema& schema);
 
-/// Tangents of the cubic spline baseline, in the manner of Maya's tangent types.
-enum class TangentMode {
-  /// Maya "auto": the smooth (Catmull-Rom) slope (p_next_key - p_prev_key) / (k_next - k_prev),
-  /// flat at local extrema and at the first and last keys, and limited to 3× the smaller
-  /// neighbouring secant slope so that no segment overshoots its keys (Fritsch–Carlson bound).
-  kAuto,
-  /// Maya "clamped": the smooth slope, except where a key's value is within `clamp_tolerance` of
-  /// a neighbouring key's value, where the tangent is linear towards that neighbour (the secant,
-  /// ~flat); end keys take the secant to their only neighbour. May overshoot.
-  kClamped,
-};
-
-struct SplineOptions {
-  TangentMode tangents = TangentMode::kAuto;
-  /// kClamped: values closer than this (in pose space units) count as "very close".
-  double clamp_tolerance = 1e-3;
-};
+/// The spline baseline's tangent modes and options (rig/keypose_spline.h).
+using TangentMode = rig::TangentMode;
+using SplineOptions = rig::SplineOptions;
 
 /// Cubic Hermite spline through the keyposes, every slot independently (rotations as raw 6D, as
-/// Maya splines rotation channels independently), with tangents in slope per frame.
+/// Maya splines rotation channels independently), with tangents in slope per frame
+/// (rig::keypose_spline).
 torch::Tensor spline(const rig::MaskedBatch& batch, const SplineOptions& options = {});
 
 /// The baselines by name, case-insensitive: "zero_velocity" (alias "step"), "linear", "slerp",
-/// "spline" (auto tangents), "spline_clamped". An unknown name throws std::invalid_argument
+/// "spline" (auto tangents), "spline_clamped", "spline_incoming". An unknown name throws std::invalid_argument
 /// listing the known ones.
 Predictor make_baseline(const std::string& name);
 /// Canonical names, in registry order.

@@ -11,6 +11,7 @@
 
 #include "aislib/config/model_config.h"
 #include "aislib/models/mlp.h"
+#include "aislib/rig/keypose_spline.h"
 #include "aislib/rig/masking.h"
 #include "aislib/rig/schema.h"
 
@@ -56,6 +57,12 @@ struct HeadOptions {
   /// ais: p_synth = p_interp + MLP^synth(h) instead of MLP^synth(h)
   /// (config::HeadConfig::synthesis = residual).
   TORCH_ARG(bool, residual_synthesis) = false;
+  /// ais, interp_only, interp_offset: the interpolation path is the learned linear interpolation
+  /// plus the keypose spline's offset from linear interpolation (interpolation_path;
+  /// config::HeadConfig::interpolation = spline | spline_incoming).
+  TORCH_ARG(bool, spline_interpolation) = false;
+  /// The tangents of that spline.
+  TORCH_ARG(rig::TangentMode, spline_tangents) = rig::TangentMode::kAuto;
   /// The settings of the diffusion head (condmdi); other heads ignore them.
   TORCH_ARG(config::DiffusionConfig, diffusion) = {};
 };
@@ -87,6 +94,13 @@ void print_head(std::ostream& stream, const std::string& name, const HeadOptions
 /// (w = 0 at keyposes, where p_prev = p_next and alpha does not matter), to add to alpha's logits
 /// so that alpha = w_t where the MLP outputs 0.
 torch::Tensor interpolation_prior_logits(const rig::MaskedBatch& batch, torch::ScalarType type);
+
+/// The interpolation path at weights alpha ([B, N, D] or [B, N, 1]): lerp_keyposes(p_prev, p_next,
+/// alpha), plus, with options.spline_interpolation(), the offset of the keyposes' spline
+/// (rig::keypose_spline with options.spline_tangents()) from their linear interpolation at w_t,
+/// so that alpha = w_t (the interpolation prior's start) gives the spline. [B, N, D].
+torch::Tensor interpolation_path(const rig::MaskedBatch& batch, const torch::Tensor& alpha,
+                                 const HeadOptions& options);
 
 /// Sets the last linear layer of `mlp` to weights 0 and biases `bias`: at initialisation its
 /// output is the constant `bias` (the interpolation prior's starting point).

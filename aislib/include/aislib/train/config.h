@@ -68,7 +68,9 @@ struct TrainConfig {
   std::string loss_frames = "all";    ///< all | non_keyposes
   /// frames: one mean over every loss frame of the batch (the default); sequences: each
   /// sequence's mean, then the mean over sequences, so that a batch's short transitions weigh as
-  /// much as its long ones (train::LossReduction; the FK position loss follows it).
+  /// much as its long ones; inverse_length: each sequence's mean weighted by 1 / its length, so
+  /// that it weighs by its error relative to interpolation (train::LossReduction; the FK position
+  /// loss follows it).
   std::string loss_reduction = "frames";
   /// Weight of the forward-kinematics position loss (train/fk_loss.h) added to the pose loss;
   /// 0 = off (the paper). Skeleton clips only.
@@ -78,6 +80,9 @@ struct TrainConfig {
   /// over its gaps, on windows of the validation clips (held out of the training subjects).
   std::string val_metric = "stl1";
   int64_t val_every = 250;            ///< validate (and checkpoint) every this many steps
+  /// Validate the starting model too (step 0), so that the best checkpoint is never worse on
+  /// validation than the start: for heads that start at a baseline (the interpolation prior).
+  bool val_at_start = false;
   int64_t log_every = 25;
   int64_t early_stop_patience = 0;    ///< validations without improvement before stopping; 0 = off
   uint64_t seed = 0;

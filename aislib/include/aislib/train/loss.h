@@ -25,6 +25,10 @@ enum class LossReduction {
   kFrames,     ///< one mean over every counted frame of the batch (default): long sequences weigh more
   kSequences,  ///< each sequence's mean over its counted frames, then the mean over the sequences
                ///< that have any: every sequence (e.g. every transition length) weighs the same
+  /// each sequence's mean weighted by 1 / n_b (its counted frames), the weights normalised to sum
+  /// to 1: interpolation's error grows about linearly with a transition's length, so a short
+  /// transition's improvement weighs as much, relative to interpolation, as a long one's
+  kInverseLength,
 };
 
 enum class LossWeighting {
@@ -42,7 +46,8 @@ struct PoseLossOptions {
 };
 
 /// The options from their config names (train.loss, train.loss_frames, train.loss_reduction):
-/// weighting uncertainty | l1 (or none), frames all | non_keyposes, reduction frames | sequences.
+/// weighting uncertainty | l1 (or none), frames all | non_keyposes, reduction frames | sequences |
+/// inverse_length.
 /// An unknown name throws std::invalid_argument naming the choices.
 PoseLossOptions pose_loss_options(int64_t pose_dim, const std::string& weighting,
                                   const std::string& frames, const std::string& reduction);
@@ -53,7 +58,8 @@ torch::Tensor loss_frame_mask(const torch::Tensor& valid, const torch::Tensor& k
 
 /// The weight of each frame in the batch's loss, [B, N] float32: kFrames, mask / C (C counted
 /// frames); kSequences, mask / (n_b S) (n_b counted frames of sequence b, S sequences with
-/// n_b > 0). The weights sum to 1, or are all 0 when no frame counts.
+/// n_b > 0); kInverseLength, mask / (n_b^2 sum_b' 1/n_b'). The weights sum to 1, or are all 0
+/// when no frame counts.
 torch::Tensor frame_weights(const torch::Tensor& frame_mask, LossReduction reduction);
 
 /// The loss of per_frame [B, N] (a value per frame) over the frames of frame_mask, weighted by
@@ -61,9 +67,9 @@ torch::Tensor frame_weights(const torch::Tensor& frame_mask, LossReduction reduc
 torch::Tensor reduce_frames(const torch::Tensor& per_frame, const torch::Tensor& frame_mask,
                             LossReduction reduction);
 
-/// What the loss averages over, as a mask whose true entries are counted (for data-parallel
-/// scaling, distributed_loss): the frames (kFrames) or the sequences with a counted frame
-/// ([B, 1], kSequences).
+/// What the loss averages over, as the units' weights (for data-parallel scaling,
+/// distributed_loss): the frames ([B, N] bool, kFrames), the sequences with a counted frame
+/// ([B, 1] bool, kSequences) or their weights 1 / n_b ([B, 1] float, kInverseLength).
 torch::Tensor loss_units(const torch::Tensor& frame_mask, LossReduction reduction);
 
 /// sum_d (|pred - gt| / (2 sigma^2) + log(1 + sigma^2)) averaged over the frames where
