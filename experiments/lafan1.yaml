@@ -25,21 +25,26 @@ experiment:
   # Two rows (issue 18): `ais_bilstm` is the paper-faithful one (the random schedule, r = 0.8);
   # `recipe` adds the LaFAN1 literature's ingredients, and picks its best checkpoint by the LaFAN1
   # L2P of clips held out of subjects 1-4 (never subject 5), and turns its training windows to face
-  # +X at frame 9 as the benchmark turns its test windows; `transformer_recipe` is the recipe on
+  # +X at frame 9 as the benchmark turns its test windows, draws short transitions more often
+  # (P(n) ∝ 1/n), and starts its head at the `spline_incoming` baseline (the context's velocity
+  # into the transition; docs/models.md), gated by gamma; `transformer_recipe` is the recipe on
   # the Transformer encoder. What each ingredient gives: experiments/lafan1_ablation.yaml; why the
   # head is linear, its synthesis residual, the loss plain L1 on the transitions and averaged per
   # sequence (not the paper's uncertainty-weighted L1): experiments/lafan1_heads.yaml.
   variants:
     ais_bilstm: [model.head.name=ais]
-    recipe: [model.head.name=ais, schedule.name=transition, data.mirror=true, data.facing_frame=9,
-             model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation_prior=true,
-             train.val_metric=lafan1_l2p, model.head.mlp.depth=1, model.head.synthesis=residual,
-             train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes]
+    recipe: [model.head.name=ais, schedule.name=transition, schedule.transition.weighting=inverse,
+             data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1,
+             model.head.interpolation_prior=true, model.head.interpolation=spline_incoming,
+             model.head.spline_gate=true, train.val_metric=lafan1_l2p, model.head.mlp.depth=1,
+             model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1,
+             train.loss_frames=non_keyposes]
     # The same recipe on the Transformer encoder (sizes per scale above: about the Bi-LSTM's cost).
     transformer_recipe: [model.encoder.name=transformer, model.head.name=ais, schedule.name=transition,
-                         data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1,
-                         model.head.interpolation_prior=true, train.val_metric=lafan1_l2p,
-                         model.head.mlp.depth=1, model.head.synthesis=residual,
+                         schedule.transition.weighting=inverse, data.mirror=true, data.facing_frame=9,
+                         model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation_prior=true,
+                         model.head.interpolation=spline_incoming, model.head.spline_gate=true,
+                         train.val_metric=lafan1_l2p, model.head.mlp.depth=1, model.head.synthesis=residual,
                          train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes]
   baselines: [zero_velocity, slerp, spline, spline_incoming]
 data:

@@ -1,18 +1,24 @@
-# What each ingredient of the LaFAN1 recipe gives (issue 18): the rows of lafan1.yaml (the
-# paper-faithful `ais_bilstm` and the full `recipe`) plus one row per ingredient added alone to the
-# paper-faithful row, at the same scales and protocol (train subjects 1-4, test subject 5).
-#   ais run experiments/lafan1_ablation.yaml scale=quick --jobs 2   # 7 runs, 1 seed
-#   ais run experiments/lafan1_ablation.yaml scale=quick "experiment.seeds=[0,1,2]" --jobs 2
+# What each ingredient of the LaFAN1 recipe gives (issue 18): the recipe of lafan1.yaml with one
+# ingredient taken out per row (`without_X`), at the same scales and protocol (train subjects 1-4,
+# test subject 5), beside lafan1.yaml's rows (the paper-faithful `ais_bilstm`, the full `recipe`).
+# Taking out the spline path takes its gate too; taking out the transition schedule (for the
+# random one, r = 0.8) takes its 1/n gap weighting. The head, loss and reduction rows are in
+# experiments/lafan1_heads.yaml.
+#   ais run experiments/lafan1_ablation.yaml scale=quick --jobs 2   # 33 runs, 3 seeds
 defaults: lafan1.yaml
 experiment:
   name: lafan1_ablation
+  scales:
+    quick: ["experiment.seeds=[0,1,2]", train.steps=1500, data.window=65, model.encoder.transformer.width=64,
+            model.encoder.transformer.layers=2, model.encoder.transformer.heads=4,
+            model.encoder.transformer.feedforward=128]
   variants:
-    with_transition: [model.head.name=ais, schedule.name=transition]
-    with_mirror: [model.head.name=ais, data.mirror=true]
-    with_time: [model.head.name=ais, model.time_features=true]
-    with_fk: [model.head.name=ais, train.fk_loss_weight=0.1]
-    with_prior: [model.head.name=ais, model.head.interpolation_prior=true]
-    with_l2p_validation: [model.head.name=ais, train.val_metric=lafan1_l2p]
-    with_linear_head: [model.head.name=ais, model.head.mlp.depth=1]
-    with_residual_synthesis: [model.head.name=ais, model.head.synthesis=residual]
-    with_sequence_loss: [model.head.name=ais, train.loss_reduction=sequences]
+    without_transition: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p]
+    without_inverse: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p]
+    without_mirror: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, schedule.transition.weighting=inverse, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p]
+    without_facing: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, schedule.transition.weighting=inverse, data.mirror=true, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p]
+    without_time: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, schedule.transition.weighting=inverse, data.mirror=true, data.facing_frame=9, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p]
+    without_fk: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, schedule.transition.weighting=inverse, data.mirror=true, data.facing_frame=9, model.time_features=true, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p]
+    without_spline: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, schedule.transition.weighting=inverse, data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, train.val_metric=lafan1_l2p]
+    without_gate: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, schedule.transition.weighting=inverse, data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, train.val_metric=lafan1_l2p]
+    without_l2p_validation: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, schedule.transition.weighting=inverse, data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, model.head.spline_gate=true]

@@ -141,6 +141,10 @@ TEST_CASE("cross-key checks: transformer width and heads, rig sources", "[config
   REQUIRE(paths(spline) == std::vector<std::string>{"model.head.interpolation"});
   CHECK(spline.issues()[0].message ==
         "the spline path is for heads with a learned interpolation (ais, interp_only, interp_offset), not 'direct'");
+  config::Diagnostics gate;
+  read("model:\n  head: {name: ais, spline_gate: true}\n", gate);
+  REQUIRE(paths(gate) == std::vector<std::string>{"model.head.spline_gate"});
+  CHECK_THAT(gate.issues()[0].message, Catch::Contains("with interpolation 'linear'"));
   config::Diagnostics interp_only;
   CHECK(read("model:\n  head: {name: interp_only, interpolation: spline}\n", interp_only).head.interpolation == "spline");
   CHECK(interp_only.ok());

@@ -373,6 +373,37 @@ TEST_CASE("the spline interpolation path starts the learned heads at the spline 
   CHECK(torch::allclose(model->forward(batch).p_pred, incoming, 0, 1e-5));
 }
 
+TEST_CASE("the spline gate scales the spline's offset by gamma = 1 + MLP(h), starting at 1", "[recipe]") {
+  const auto schema = rotation_and_translation();
+  auto poses = torch::randn({2, 12, 9});
+  const auto batch = three_keyposes(poses);
+  auto c = prior_config();
+  c.head.mlp.depth = 1;
+  c.head.synthesis = "residual";
+  c.head.interpolation = "spline_incoming";
+  c.head.spline_gate = true;
+  torch::manual_seed(0);
+  auto model = models::build_model(c, schema);
+  const auto incoming = eval::spline(batch, {eval::TangentMode::kIncoming});
+  auto out = model->forward(batch);
+  CHECK(torch::allclose(out.p_pred, incoming, 0, 1e-5));  // gamma = 1 at the start
+  (out.p_pred - poses).abs().sum().backward();
+  auto params = model->head->named_parameters();
+  REQUIRE(params.contains("mlp_gamma.layers.0.weight"));
+  CHECK(params["mlp_gamma.layers.0.weight"].grad().abs().sum().item<double>() > 0);
+  // With MLP^gamma's bias at -1 (gamma = 0) and alpha = w, p_interp is linear interpolation; at
+  // -0.5, halfway between it and the spline.
+  torch::NoGradGuard no_grad;
+  const auto w = batch.w.unsqueeze(-1);
+  const auto linear = batch.p_prev + w * (batch.p_next - batch.p_prev);
+  for (const double bias : {-1.0, -0.5}) {
+    params["mlp_gamma.layers.0.bias"].fill_(bias);
+    out = model->forward(batch);
+    const auto expected = linear + (1.0 + bias) * (incoming - linear);
+    CHECK(torch::allclose(out.p_interp, expected, 0, 1e-5));
+  }
+}
+
 TEST_CASE("facing the root forward turns a window as the LaFAN1 benchmark prepares its windows", "[recipe]") {
   const auto clip = lafan1_clip(200);
   eval::Lafan1Skeleton skeleton;

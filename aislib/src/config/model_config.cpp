@@ -201,6 +201,11 @@ ModelConfig read_model_config(Section model, const ModelChoices& choices) {
     head.report("interpolation", "the spline path is for heads with a learned interpolation (ais, interp_only, interp_offset), not '" +
                                      c.head.name + "'");
   }
+  c.head.spline_gate = head.boolean("spline_gate", c.head.spline_gate);
+  if (c.head.spline_gate && (c.head.name != "ais" || c.head.interpolation == "linear")) {
+    head.report("spline_gate", "the spline gate is for the ais head with a spline interpolation path, not '" +
+                                   c.head.name + "' with interpolation '" + c.head.interpolation + "'");
+  }
   head.finish();
 
   c.enforce_keyposes = model.boolean("enforce_keyposes", c.enforce_keyposes);
@@ -282,7 +287,8 @@ nlohmann::json to_json(const ModelConfig& c) {
           {"seed", df.seed}}},
         {"interpolation_prior", c.head.interpolation_prior},
         {"synthesis", c.head.synthesis},
-        {"interpolation", c.head.interpolation}}},
+        {"interpolation", c.head.interpolation},
+        {"spline_gate", c.head.spline_gate}}},
       {"enforce_keyposes", c.enforce_keyposes},
       {"time_features", c.time_features},
       {"recentre", c.recentre},

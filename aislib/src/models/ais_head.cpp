@@ -151,6 +151,10 @@ AisHeadImpl::AisHeadImpl(const HeadOptions& options_) : options(options_) {
   mlp_alpha = register_module("mlp_alpha", Mlp(head_mlp_options(options)));
   mlp_synth = register_module("mlp_synth", Mlp(head_mlp_options(options)));
   mlp_beta = register_module("mlp_beta", Mlp(head_mlp_options(options)));
+  if (options.spline_gate()) {
+    mlp_gamma = register_module("mlp_gamma", Mlp(head_mlp_options(options)));
+    zero_last_layer(mlp_gamma);  // gamma = 1: the whole spline at the start
+  }
   if (options.interpolation_prior() && options.residual_synthesis()) {
     // alpha = w_t, a zero offset and beta = 0.5: linear interpolation, with the gated offset
     // learning at half strength from the first step.
@@ -187,9 +191,11 @@ ModelOutput AisHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch&
     b = mlp_beta->forward(h);
   }
   if (options.interpolation_prior()) a = a + interpolation_prior_logits(batch, a.scalar_type());
+  torch::Tensor gamma;
+  if (mlp_gamma) gamma = 1.0 + mlp_gamma->forward(h);
   if (options.residual_synthesis()) {
     out.alpha = torch::sigmoid(a);
-    out.p_interp = interpolation_path(batch, out.alpha, options);
+    out.p_interp = interpolation_path(batch, out.alpha, options, gamma);
     out.beta = torch::sigmoid(b);
     out.p_synth = out.p_interp + s;
     out.p_pred = out.p_interp + out.beta * s;  // = lerp(p_interp, p_synth, beta)
@@ -206,7 +212,7 @@ ModelOutput AisHeadImpl::forward(const torch::Tensor& h, const rig::MaskedBatch&
     return out;
   }
   out.alpha = torch::sigmoid(a);
-  out.p_interp = interpolation_path(batch, out.alpha, options);
+  out.p_interp = interpolation_path(batch, out.alpha, options, gamma);
   out.beta = torch::sigmoid(b);
   out.p_pred = lerp_keyposes(out.p_interp, out.p_synth, out.beta);
   return out;

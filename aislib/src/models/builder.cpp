@@ -78,6 +78,7 @@ HeadOptions head_options(const config::HeadConfig& head, int64_t hidden_dim,
       .spline_interpolation(head.interpolation != "linear")
       .spline_tangents(head.interpolation == "spline_incoming" ? rig::TangentMode::kIncoming
                                                                : rig::TangentMode::kAuto)
+      .spline_gate(head.spline_gate)
       .diffusion(head.condmdi);
 }
 

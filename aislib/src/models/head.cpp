@@ -45,6 +45,7 @@ void print_head(std::ostream& stream, const std::string& name, const HeadOptions
          << (!options.spline_interpolation()                            ? ""
              : options.spline_tangents() == rig::TangentMode::kIncoming ? ", interpolation=spline_incoming"
                                                                         : ", interpolation=spline")
+         << (options.spline_gate() ? ", spline_gate" : "")
          << ")";
 }
 
@@ -66,7 +67,7 @@ torch::Tensor lerp_keyposes(const torch::Tensor& p_prev, const torch::Tensor& p_
 }
 
 torch::Tensor interpolation_path(const rig::MaskedBatch& batch, const torch::Tensor& alpha,
-                                 const HeadOptions& options) {
+                                 const HeadOptions& options, const torch::Tensor& gamma) {
   auto path = lerp_keyposes(batch.p_prev, batch.p_next, alpha);
   if (!options.spline_interpolation()) return path;
   torch::Tensor offset;
@@ -77,7 +78,8 @@ torch::Tensor interpolation_path(const rig::MaskedBatch& batch, const torch::Ten
     offset = rig::keypose_spline(batch, {options.spline_tangents()}) -
              lerp_keyposes(batch.p_prev, batch.p_next, w);
   }
-  return path + offset.to(path.scalar_type());
+  offset = offset.to(path.scalar_type());
+  return gamma.defined() ? path + gamma * offset : path + offset;
 }
 
 }  // namespace aislib::models

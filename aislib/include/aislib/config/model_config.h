@@ -106,6 +106,11 @@ struct HeadConfig {
   /// (eval::spline_incoming): after LaFAN1's context frames, the context's velocity. Not in the
   /// paper.
   std::string interpolation = "linear";
+  /// ais, with a spline interpolation path: scale the spline's offset from linear interpolation
+  /// per frame and dimension by gamma = 1 + MLP^gamma(h), its last layer zero at initialisation
+  /// (gamma = 1), so that the head can keep the spline where it helps (short transitions) and
+  /// fall back towards linear interpolation where it does not. Not in the paper.
+  bool spline_gate = false;
   DiffusionConfig condmdi;  ///< used when name = condmdi
 };
 

@@ -5,6 +5,8 @@
 // dimension (rotations are interpolated in the 6D space like every other slot). With
 // HeadOptions::interpolation_prior (not in the paper) alpha = sigmoid(MLP^alpha(h) + logit(w_t)).
 // With HeadOptions::residual_synthesis (not in the paper) p_synth = p_interp + MLP^synth(h).
+// With a spline interpolation path (not in the paper) p_interp adds the keypose spline's offset
+// from linear interpolation, scaled by gamma = 1 + MLP^gamma(h) with HeadOptions::spline_gate.
 
 #include <torch/nn/pimpl.h>
 
@@ -24,6 +26,7 @@ class AisHeadImpl : public Head {
   Mlp mlp_alpha{nullptr};
   Mlp mlp_synth{nullptr};
   Mlp mlp_beta{nullptr};
+  Mlp mlp_gamma{nullptr};  ///< HeadOptions::spline_gate only
 };
 TORCH_MODULE(AisHead);
 

@@ -63,6 +63,8 @@ struct HeadOptions {
   TORCH_ARG(bool, spline_interpolation) = false;
   /// The tangents of that spline.
   TORCH_ARG(rig::TangentMode, spline_tangents) = rig::TangentMode::kAuto;
+  /// ais: the spline's offset scaled by gamma = 1 + MLP^gamma(h) (config::HeadConfig::spline_gate).
+  TORCH_ARG(bool, spline_gate) = false;
   /// The settings of the diffusion head (condmdi); other heads ignore them.
   TORCH_ARG(config::DiffusionConfig, diffusion) = {};
 };
@@ -99,8 +101,9 @@ torch::Tensor interpolation_prior_logits(const rig::MaskedBatch& batch, torch::S
 /// alpha), plus, with options.spline_interpolation(), the offset of the keyposes' spline
 /// (rig::keypose_spline with options.spline_tangents()) from their linear interpolation at w_t,
 /// so that alpha = w_t (the interpolation prior's start) gives the spline. [B, N, D].
+/// `gamma` ([B, N, D], optional) scales that offset (HeadOptions::spline_gate).
 torch::Tensor interpolation_path(const rig::MaskedBatch& batch, const torch::Tensor& alpha,
-                                 const HeadOptions& options);
+                                 const HeadOptions& options, const torch::Tensor& gamma = {});
 
 /// Sets the last linear layer of `mlp` to weights 0 and biases `bias`: at initialisation its
 /// output is the constant `bias` (the interpolation prior's starting point).
