@@ -361,6 +361,23 @@ TEST_CASE("the spline interpolation path starts the learned heads at the spline 
     const auto retimed = spline + (batch.p_next - batch.p_prev) * (out.alpha - w);
     CHECK(torch::allclose(out.p_interp.masked_select(between), retimed.masked_select(between), 0, 1e-5));
   }
+  // Slots constant in the training data are predicted on the head's fixed path: the spline too.
+  {
+    auto training = torch::randn({40, 9});
+    training.select(1, 6).fill_(0.5);  // the translation's x never moves in training
+    const auto normalizer = rig::Normalizer::fit({training}, schema);
+    REQUIRE(normalizer.constant_slots() == std::vector<int64_t>{6});
+    auto c = prior_config();
+    c.head.mlp.depth = 1;
+    c.head.synthesis = "residual";
+    c.head.interpolation = "spline";
+    auto model = models::build_model(c, schema, &normalizer);
+    torch::NoGradGuard no_grad;
+    CHECK(torch::allclose(model->forward(batch).p_pred, spline, 0, 1e-5));
+    c.head.interpolation = "linear";  // and linear interpolation for a linear head
+    model = models::build_model(c, schema, &normalizer);
+    CHECK(torch::allclose(model->forward(batch).p_pred.select(2, 6), linear.select(2, 6), 0, 1e-5));
+  }
   // spline_incoming: the spline with each key's incoming secant.
   auto c = prior_config();
   c.head.mlp.depth = 1;

@@ -66,6 +66,14 @@ rig::RigSchema schema_from_config(const config::RigConfig& rig) {
   return schema;
 }
 
+namespace {
+/// The tangents of the head's spline path (config::HeadConfig::interpolation); none for "linear".
+std::optional<rig::TangentMode> spline_tangents(const config::HeadConfig& head) {
+  if (head.interpolation == "linear") return std::nullopt;
+  return head.interpolation == "spline_incoming" ? rig::TangentMode::kIncoming : rig::TangentMode::kAuto;
+}
+}  // namespace
+
 HeadOptions head_options(const config::HeadConfig& head, int64_t hidden_dim,
                          const PoseLayout& layout) {
   return HeadOptions(hidden_dim, layout)
@@ -75,9 +83,8 @@ HeadOptions head_options(const config::HeadConfig& head, int64_t hidden_dim,
       .mlp_dropout(head.mlp.dropout)
       .interpolation_prior(head.interpolation_prior)
       .residual_synthesis(head.synthesis == "residual")
-      .spline_interpolation(head.interpolation != "linear")
-      .spline_tangents(head.interpolation == "spline_incoming" ? rig::TangentMode::kIncoming
-                                                               : rig::TangentMode::kAuto)
+      .spline_interpolation(spline_tangents(head).has_value())
+      .spline_tangents(spline_tangents(head).value_or(rig::TangentMode::kAuto))
       .spline_gate(head.spline_gate)
       .diffusion(head.condmdi);
 }
@@ -91,6 +98,8 @@ Model build_model(const config::ModelConfig& config, const rig::RigSchema& schem
       head_options(config.head, encoder->output_dim(), layout));
   auto options = ModelOptions().enforce_keyposes(config.enforce_keyposes).time_features(config.time_features);
   if (normalizer != nullptr) options.interpolated(normalizer->constant_slots());
+  // The constant slots take the head's own fixed path: linear interpolation, or its spline.
+  options.interpolated_spline(spline_tangents(config.head));
   if (config.recentre) {
     std::vector<int64_t> slots;
     for (const auto& s : schema.slices()) {

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "aislib/geometry/rotations.h"
+#include "aislib/rig/keypose_spline.h"
 
 namespace aislib::models {
 namespace {
@@ -102,11 +103,16 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
         fmt::format("the head predicts D = {} but the batch has D = {}", out.p_pred.size(-1), d));
   }
   if (interpolated.defined()) {
-    const auto w = batch.w.to(batch.p_prev.scalar_type()).unsqueeze(2);
-    out.p_pred =
-        out.p_pred.index_copy(2, interpolated,
-                              lerp_keyposes(batch.p_prev.index_select(2, interpolated),
-                                            batch.p_next.index_select(2, interpolated), w));
+    torch::Tensor fixed;
+    if (options.interpolated_spline()) {
+      torch::NoGradGuard no_grad;
+      fixed = rig::keypose_spline(batch, {*options.interpolated_spline()}).index_select(2, interpolated);
+    } else {
+      const auto w = batch.w.to(batch.p_prev.scalar_type()).unsqueeze(2);
+      fixed = lerp_keyposes(batch.p_prev.index_select(2, interpolated),
+                            batch.p_next.index_select(2, interpolated), w);
+    }
+    out.p_pred = out.p_pred.index_copy(2, interpolated, fixed.to(out.p_pred.scalar_type()));
   }
   if (options.enforce_keyposes()) {
     // At a keypose l(t) = t, so p_prev holds the input keypose itself.

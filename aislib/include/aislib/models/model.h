@@ -6,6 +6,7 @@
 #include <torch/nn/pimpl.h>
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,10 @@ struct ModelOptions {
   /// (rig::Normalizer::constant_slots): the network never saw them move, and their values at test
   /// time must not reach the other slots. Increasing slot indices; empty: the model is unchanged.
   TORCH_ARG(std::vector<int64_t>, interpolated) = {};
+  /// The `interpolated` slots follow the keyposes' spline with these tangents instead of linear
+  /// interpolation: the fixed path of a head that starts at a spline (config::HeadConfig::
+  /// interpolation), so that such a model starts at the spline on every slot.
+  TORCH_ARG(std::optional<rig::TangentMode>, interpolated_spline) = std::nullopt;
   /// Slots re-centred on their mean over the window's keyposes: that mean is subtracted from the
   /// keyposes, p_prev, p_next (and the training target) before the encoder and head, and added back
   /// to p_pred. CITL's "sequence re-centred on the mean keyframe root" (config::ModelConfig::recentre,
