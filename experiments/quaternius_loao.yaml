@@ -57,7 +57,7 @@ experiment:
     # recipe_prod on the spline: the head starts at the spline baseline (model.head.interpolation:
     # spline, docs/models.md), and the start is a candidate for the best checkpoint
     # (train.val_at_start), so that a fold keeps the spline unless training beats it on validation;
-    # a quarter of the training clips (5 of 22) validate, where 5 % left one.
+    # a quarter of the training clips (6 of 22) validate, where 5 % left one.
     spline_prod@Clapping: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.val_fraction=0.25, data.test_pattern=_Clapping$]
     spline_prod@Death: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.val_fraction=0.25, data.test_pattern=_Death$]
     spline_prod@Idle: [model.head.name=ais, model.head.interpolation_prior=true, model.head.interpolation=spline, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss=l1, train.loss_frames=non_keyposes, train.loss_reduction=sequences, schedule.name=production, schedule.augmentation=0, train.val_at_start=true, data.val_fraction=0.25, data.test_pattern=_Idle$]

@@ -1,0 +1,68 @@
+#!/usr/bin/env python3
+"""Per fold of a leave-one-action-out experiment (experiments/quaternius_loao.yaml): a row's Prod
+STL1 (the mean over its seeds), the spline's and SLERP's on the same fold's test set (scored with
+that run's own normaliser, as the row was), and the step of each seed's best checkpoint.
+
+    PYTHONPATH=build/python /usr/bin/python3 scripts/loao_folds.py runs/quaternius_loao/quick spline_prod \
+        --markdown results/quaternius_loao-quick-spline_prod-folds.md
+"""
+import argparse
+import json
+import pathlib
+import statistics
+
+import aislib
+from script_provenance import provenance
+
+
+def best_step(run):
+    records = [json.loads(l) for l in (run / "metrics.jsonl").read_text().splitlines() if '"val_' in l]
+    key = next(k for k in records[0] if k.startswith("val_") and not k.startswith("val_lafan1_l2p_gap"))
+    return min(records, key=lambda r: r[key])["step"]
+
+
+def fold_rows(root, row, set_name="prod"):
+    """[(fold, row mean, spline, slerp, best steps, validation clips)] for every ROW@FOLD."""
+    out = []
+    for variant in sorted(root.glob(f"{row}@*")):
+        runs = sorted(p for p in variant.glob("seed*") if (p / "eval.json").exists())
+        if not runs:
+            continue
+        cfg = aislib.train.run_config(str(runs[0] / "config.yaml"))
+        data = aislib.train.load_training_data(cfg)
+        sets = {s.name: s for s in aislib.train.build_eval_sets(cfg, data)}
+        seqs = sets[set_name].sequences
+        score = lambda b: aislib.eval.evaluate_sequences(seqs, aislib.eval.baseline(b), data.schema)["stl1"]
+        mean = statistics.mean(json.loads((r / "eval.json").read_text())[set_name]["stl1"] for r in runs)
+        out.append((variant.name.split("@", 1)[1], mean, score("spline"), score("slerp"),
+                    [best_step(r) for r in runs], len(data.val)))
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("runs", help="the experiment's runs folder at one scale")
+    ap.add_argument("row", help="the row, without @FOLD")
+    ap.add_argument("--set", default="prod")
+    ap.add_argument("--markdown")
+    args = ap.parse_args()
+    aislib.set_log_level("error")
+    rows = fold_rows(pathlib.Path(args.runs), args.row, args.set)
+    lines = [f"| fold | {args.row} | spline | slerp | {args.row} − spline | best step per seed | validation clips |",
+             "|---|---|---|---|---|---|---|"]
+    for fold, mean, spline, slerp, steps, val in rows:
+        lines.append(f"| {fold} | {mean:.3f} | {spline:.3f} | {slerp:.3f} | {mean - spline:+.3f} | "
+                     f"{', '.join(map(str, steps))} | {val} |")
+    wins = sum(1 for r in rows if r[1] < r[2])
+    lines.append(f"\n{args.set} STL1 of `{args.row}` (mean over seeds) against the classical baselines on "
+                 f"each fold's test set; mean over folds {statistics.mean(r[1] for r in rows):.3f}, "
+                 f"spline {statistics.mean(r[2] for r in rows):.3f}; below the spline on {wins} of "
+                 f"{len(rows)} folds.")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if args.markdown:
+        pathlib.Path(args.markdown).write_text(provenance("loao_folds.py") + "\n" + text)
+
+
+if __name__ == "__main__":
+    main()
