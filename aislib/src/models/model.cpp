@@ -105,8 +105,12 @@ ModelOutput ModelImpl::run(const rig::MaskedBatch& batch, const torch::Tensor* t
   if (interpolated.defined()) {
     torch::Tensor fixed;
     if (options.interpolated_spline()) {
+      // The spline of those slots alone: every slot is splined on its own.
       torch::NoGradGuard no_grad;
-      fixed = rig::keypose_spline(batch, {*options.interpolated_spline()}).index_select(2, interpolated);
+      rig::MaskedBatch slots = batch;
+      slots.p_prev = batch.p_prev.index_select(2, interpolated);
+      slots.p_next = batch.p_next.index_select(2, interpolated);
+      fixed = rig::keypose_spline(slots, {*options.interpolated_spline()});
     } else {
       const auto w = batch.w.to(batch.p_prev.scalar_type()).unsqueeze(2);
       fixed = lerp_keyposes(batch.p_prev.index_select(2, interpolated),
