@@ -266,13 +266,16 @@ void register_train(py::module_& root) {
   m.def(
       "prepare_data",
       [](std::vector<rig::Clip> clips, double test_fraction, const std::string& test_pattern,
-         double val_fraction, uint64_t split_seed, int64_t window) {
+         double val_fraction, uint64_t split_seed, int64_t window, const std::string& val_group) {
         py::gil_scoped_release release;
         return tr::prepare_data(std::move(clips), test_fraction, test_pattern, val_fraction,
-                                split_seed, window);
+                                split_seed, window, val_group);
       },
       py::arg("clips"), py::arg("test_fraction") = 0.05, py::arg("test_pattern") = "",
-      py::arg("val_fraction") = 0.05, py::arg("split_seed") = 0, py::arg("window") = 64);
+      py::arg("val_fraction") = 0.05, py::arg("split_seed") = 0, py::arg("window") = 64,
+      py::arg("val_group") = "",
+      "Splits clips (test by test_pattern or test_fraction, then validation: val_fraction of the "
+      "training clips, or of their groups under the regex val_group) and fits the normaliser.");
   m.def(
       "window_pose",
       [](const tr::PreparedData& d, int clip, int64_t start, int64_t length) {

@@ -131,7 +131,7 @@ int run_train(const TrainArgs& a) {
   train::destroy_process_group();
   fmt::print(
       "{}: step {}, best validation {} {:.4f}, {:.1f} windows/s, data wait {:.1f}%\n  best: {}\n",
-      dir, r.step, config.train.val_metric == "stl1" ? "STL1" : config.train.val_metric, r.best_val_stl1,
+      dir, r.step, train::val_metric_label(config.train.val_metric), r.best_val_stl1,
       r.windows_per_second, 100.0 * r.data_wait_fraction,
       r.best_checkpoint);
   return r.interrupted ? 130 : 0;

@@ -273,7 +273,10 @@ def load_training_data(config: object) -> aislib.train.PreparedData:
     """
     ...
 
-def prepare_data(clips: List[aislib.rig.Clip], test_fraction: float = ..., test_pattern: str = ..., val_fraction: float = ..., split_seed: int = ..., window: int = ...) -> aislib.train.PreparedData:
+def prepare_data(clips: List[aislib.rig.Clip], test_fraction: float = ..., test_pattern: str = ..., val_fraction: float = ..., split_seed: int = ..., window: int = ..., val_group: str = ...) -> aislib.train.PreparedData:
+    """
+    Splits clips (test by test_pattern or test_fraction, then validation: val_fraction of the training clips, or of their groups under the regex val_group) and fits the normaliser.
+    """
     ...
 
 def read_tune(path: str, overrides: object = ...) -> aislib.train.TuneSpec:

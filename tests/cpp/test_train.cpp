@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -279,19 +280,79 @@ TEST_CASE("train.loss_reduction is frames or sequences, and reaches the resolved
   fs::remove_all(dir);
 }
 
-TEST_CASE("data.test_pattern must be a regular expression", "[train]") {
+TEST_CASE("train.val_metric is stl1 or lafan1_l2p, and logs name it", "[train]") {
+  const auto dir = train_temp_dir("val_metric");
+  const auto path = write(dir + "/run.yaml", "train: {val_metric: lafan1_l2p}\n");
+  const auto c = train::load_run_config(path);
+  CHECK(c.train.val_metric == "lafan1_l2p");
+  CHECK(train::val_metric_label(c.train.val_metric) == "lafan1_l2p");
+  CHECK(train::val_metric_label(train::load_run_config(write(dir + "/d.yaml", "train: {}\n")).train.val_metric) ==
+        "STL1");
+  CHECK_THROWS_WITH(train::load_run_config(path, {"train.val_metric=lafan1_l2q"}),
+                    Catch::Contains("train.val_metric") && Catch::Contains("lafan1_l2p"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("data.test_pattern and data.val_group must be regular expressions", "[train]") {
   const auto dir = train_temp_dir("pattern");
-  const auto path = write(dir + "/run.yaml", "data: {test_pattern: '_Run$'}\n");
-  CHECK(train::load_run_config(path).data.test_pattern == "_Run$");
+  const auto path = write(dir + "/run.yaml", "data: {test_pattern: '_Run$', val_group: '_([A-Za-z]+)$'}\n");
+  const auto c = train::load_run_config(path);
+  CHECK(c.data.test_pattern == "_Run$");
+  CHECK(c.data.val_group == "_([A-Za-z]+)$");
+  CHECK(train::to_json(c)["data"]["val_group"] == "_([A-Za-z]+)$");
   try {
-    train::load_run_config(path, {"data.test_pattern=_Run("});
+    train::load_run_config(path, {"data.test_pattern=_Run(", "data.val_group=_([A-Z"});
     FAIL("no error");
   } catch (const config::ConfigError& e) {
-    CHECK(e.issues().size() == 1);
-    CHECK_THAT(std::string(e.what()), Catch::Contains("data.test_pattern") &&
+    CHECK(e.issues().size() == 2);
+    CHECK_THAT(std::string(e.what()), Catch::Contains("data.test_pattern: '_Run('") &&
+                                          Catch::Contains("data.val_group: '_([A-Z'") &&
                                           Catch::Contains("is not a regular expression"));
   }
   fs::remove_all(dir);
+}
+
+TEST_CASE("data.val_group: validation holds out whole groups, never half of one", "[train]") {
+  CHECK(train::clip_group("Female_RunningJump", "_([A-Za-z]+)$") == "RunningJump");
+  CHECK(train::clip_group("Man_Run", "_[A-Za-z]+$") == "_Run");  // no capture group: the match
+  CHECK(train::clip_group("Man_Run", "^Robot") == "Man_Run");    // no match: the clip alone
+  CHECK(train::clip_group("Man_Run", "") == "Man_Run");
+  CHECK_THROWS_WITH(train::clip_group("Man_Run", "_(["), Catch::Contains("val_group '_([' is not a regular expression"));
+  const std::vector<std::string> actions = {"Clapping", "Death", "Idle", "Jump", "Punch", "Roll",
+                                            "Run", "RunningJump", "Sitting", "Standing"};
+  std::vector<rig::Clip> clips;
+  for (const auto& a : actions) {
+    for (const auto* who : {"Female_", "Man_"}) {
+      clips.push_back(prop_clip(who + a, 40, static_cast<uint64_t>(clips.size()), false));
+    }
+  }
+  const auto action_of = [&](const train::PreparedData& d, int i) {
+    return train::clip_group(d.clips[static_cast<size_t>(i)].name, "_([A-Za-z]+)$");
+  };
+  for (uint64_t seed = 0; seed < 4; ++seed) {
+    const auto d = train::prepare_data(clips, 0.0, "_Run$", 0.25, seed, 16, "_([A-Za-z]+)$");
+    INFO("split seed " << seed);
+    REQUIRE(d.test.size() == 2);
+    CHECK(d.train.size() + d.val.size() + d.test.size() == clips.size());
+    CHECK(d.val.size() == 4);  // 2 of the 9 training actions (25 %, rounded), both characters
+    std::set<std::string> train_actions, val_actions;
+    for (int i : d.train) train_actions.insert(action_of(d, i));
+    for (int i : d.val) val_actions.insert(action_of(d, i));
+    CHECK(val_actions.size() == 2);
+    for (const auto& a : val_actions) CHECK(train_actions.count(a) == 0);
+    CHECK(train_actions.count("Run") == 0);
+    CHECK(val_actions.count("Run") == 0);
+  }
+  // Without groups the same split validates on single clips, and some action then has one
+  // character in training and the other in validation: the leak val_group closes.
+  bool leaked = false;
+  for (uint64_t seed = 0; seed < 4 && !leaked; ++seed) {
+    const auto d = train::prepare_data(clips, 0.0, "_Run$", 0.25, seed, 16);
+    std::set<std::string> train_actions;
+    for (int i : d.train) train_actions.insert(action_of(d, i));
+    for (int i : d.val) leaked = leaked || train_actions.count(action_of(d, i)) > 0;
+  }
+  CHECK(leaked);
 }
 
 TEST_CASE("a truncating schedule with augmentation is a config error when the config is read",

@@ -105,3 +105,20 @@ def test_ais_run_checkpoint_loads_in_python_with_the_same_predictions_and_scores
         assert scores["npss"] == pytest.approx(table[("ais", s.name, "npss")], abs=2e-6)
         slerp = aislib.eval.evaluate_sequences(s.sequences, "slerp", data.schema)
         assert slerp["stl1"] == pytest.approx(table[("slerp", s.name, "stl1")], abs=2e-6)
+
+
+def test_prepare_data_val_group_holds_out_whole_groups():
+    character = aislib.data.SyntheticCharacter(pose_dim=48, min_frames=40, max_frames=60,
+                                               character_seed=1)
+    actions = ["Clap", "Jump", "Roll", "Run", "Sit", "Walk", "Wave", "Kick", "Punch"]
+    clips = [character.generate_clip(f"{who}_{a}", 10 * i + j).clip
+             for i, a in enumerate(actions) for j, who in enumerate(["Female", "Man"])]
+    group = "_([A-Za-z]+)$"
+    data = aislib.train.prepare_data(clips, 0.0, "_Walk$", 0.25, 0, 32, val_group=group)
+    action = lambda i: data.clips[i].name.split("_")[1]
+    train, val = {action(i) for i in data.train}, {action(i) for i in data.val}
+    assert {action(i) for i in data.test} == {"Walk"}
+    assert len(val) == 2 and len(data.val) == 4  # 2 of 8 actions, both characters
+    assert not train & val and "Walk" not in train | val
+    with pytest.raises(aislib.ConfigError, match="val_group '_\\(\\[' is not a regular expression"):
+        aislib.train.prepare_data(clips, 0.0, "_Walk$", 0.25, 0, 32, val_group="_([")

@@ -37,12 +37,17 @@ DataConfig read_data(Section s) {
   c.eval_stride = s.integer("eval_stride", c.eval_window, Bounds<int64_t>::at_least(1));
   c.test_fraction = s.number("test_fraction", c.test_fraction, Bounds<double>::half_open(0.0, 1.0));
   c.test_pattern = s.string("test_pattern", c.test_pattern);
-  try {
-    (void)std::regex(c.test_pattern, std::regex::ECMAScript);
-  } catch (const std::regex_error& e) {
-    s.report("test_pattern", "'" + c.test_pattern + "' is not a regular expression: " + e.what());
-  }
   c.val_fraction = s.number("val_fraction", c.val_fraction, Bounds<double>::half_open(0.0, 1.0));
+  c.val_group = s.string("val_group", c.val_group);
+  const auto check_regex = [&s](const char* key, const std::string& pattern) {
+    try {
+      (void)std::regex(pattern, std::regex::ECMAScript);
+    } catch (const std::regex_error& e) {
+      s.report(key, "'" + pattern + "' is not a regular expression: " + e.what());
+    }
+  };
+  check_regex("test_pattern", c.test_pattern);
+  check_regex("val_group", c.val_group);
   c.split_seed = static_cast<uint64_t>(s.integer("split_seed", 0, Bounds<int64_t>::at_least(0)));
   c.mirror = s.boolean("mirror", c.mirror);
   c.mirror_world_axis = s.choice("mirror_world_axis", c.mirror_world_axis, {"x", "y", "z"}, "axis");
@@ -145,6 +150,10 @@ YAML::Node load_with_defaults(const std::string& path, int depth) {
 }
 
 }  // namespace
+
+std::string val_metric_label(const std::string& val_metric) {
+  return val_metric == "stl1" ? "STL1" : val_metric;
+}
 
 schedules::ScheduleOptions read_schedule_options(Section s) {
   schedules::ScheduleOptions o;
@@ -267,6 +276,7 @@ nlohmann::json to_json(const RunConfig& c) {
                          {"test_fraction", c.data.test_fraction},
                          {"test_pattern", c.data.test_pattern},
                          {"val_fraction", c.data.val_fraction},
+                         {"val_group", c.data.val_group},
                          {"split_seed", c.data.split_seed},
                          {"mirror", c.data.mirror},
                          {"mirror_world_axis", c.data.mirror_world_axis},

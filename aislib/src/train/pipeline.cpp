@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <regex>
 #include <stdexcept>
 #include <string>
 
@@ -36,9 +37,23 @@ void warn_constant_slots(const PreparedData& data) {
 
 }  // namespace
 
+std::string clip_group(const std::string& name, const std::string& val_group) {
+  if (val_group.empty()) return name;
+  std::regex pattern;
+  try {
+    pattern = std::regex(val_group, std::regex::ECMAScript);
+  } catch (const std::regex_error& e) {
+    throw core::Error(core::ErrorClass::kConfig,
+                      "val_group '" + val_group + "' is not a regular expression: " + e.what());
+  }
+  std::smatch match;
+  if (!std::regex_search(name, match, pattern)) return name;
+  return match.size() > 1 && match[1].matched ? match[1].str() : match[0].str();
+}
+
 PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
                           const std::string& test_pattern, double val_fraction, uint64_t split_seed,
-                          int64_t window) {
+                          int64_t window, const std::string& val_group) {
   if (clips.empty()) throw core::DataError("no clips to train on");
   for (const auto& c : clips) {
     if (c.num_frames() < 2) {
@@ -57,16 +72,25 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
   auto split = test_pattern.empty() ? data::split_by_fraction(clips, test_fraction, split_seed)
                                     : data::split_by_pattern(clips, test_pattern);
   out.test = split.test;
-  // Validation clips come out of the training clips, by the same deterministic hash split.
-  std::vector<rig::Clip> train_view;
+  // Validation clips come out of the training clips, by the same deterministic hash split, of
+  // their groups (each clip is its own group unless val_group is set).
+  std::vector<std::string> groups;
+  std::vector<rig::Clip> group_view;
   for (int i : split.train) {
+    const auto group = clip_group(clips[i].name, val_group);
+    if (std::find(groups.begin(), groups.end(), group) != groups.end()) continue;
+    groups.push_back(group);
     rig::Clip named;  // the split hashes names only
-    named.name = clips[i].name;
-    train_view.push_back(std::move(named));
+    named.name = group;
+    group_view.push_back(std::move(named));
   }
-  auto inner = data::split_by_fraction(train_view, val_fraction, split_seed + 1);
-  for (int i : inner.train) out.train.push_back(split.train[i]);
-  for (int i : inner.test) out.val.push_back(split.train[i]);
+  const auto inner = data::split_by_fraction(group_view, val_fraction, split_seed + 1);
+  for (int i : split.train) {
+    const auto group = clip_group(clips[i].name, val_group);
+    const bool held = std::any_of(inner.test.begin(), inner.test.end(),
+                                  [&](int g) { return groups[static_cast<size_t>(g)] == group; });
+    (held ? out.val : out.train).push_back(i);
+  }
   if (out.train.empty()) throw core::DataError("the split leaves no training clips");
   if (out.val.empty()) out.val = out.train;  // tiny datasets: validate on training clips
 

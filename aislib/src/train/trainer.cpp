@@ -532,7 +532,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
   result.data_wait_fraction = elapsed > 0 ? (pipeline.wait_seconds() - wait0) / elapsed : 0;
   if (!result.interrupted) {
     result.finished = true;
-    progress.finish(fmt::format("best val {} {:.4f}", tc.val_metric == "stl1" ? "STL1" : tc.val_metric, st.best_val));
+    progress.finish(fmt::format("best val {} {:.4f}", val_metric_label(tc.val_metric), st.best_val));
     if (writer) core::write_file_atomic(dir + "/done", std::to_string(st.step) + "\n");
   }
   return result;
@@ -554,7 +554,8 @@ PreparedData load_training_data(const RunConfig& config) {
     clips = generate_training_clips(config.data);
   }
   auto data = prepare_data(std::move(clips), config.data.test_fraction, config.data.test_pattern,
-                           config.data.val_fraction, config.data.split_seed, config.data.window);
+                           config.data.val_fraction, config.data.split_seed, config.data.window,
+                           config.data.val_group);
   for (const auto& b : skipped) data.skipped_files.push_back(b.message());
   if (config.data.mirror) {
     rig::MirrorOptions mirror;

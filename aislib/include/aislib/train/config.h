@@ -34,6 +34,12 @@ struct DataConfig {
   std::string
       test_pattern;  ///< if set, clips whose name it matches (a regex search) are the test set
   double val_fraction = 0.05;  ///< share of training clips used for validation
+  /// If set, validation holds out whole groups of training clips, val_fraction being the share
+  /// of groups: clips whose names give the same match of this regular expression (its first
+  /// capture group when it has one) are one group; a clip it does not match is a group alone.
+  /// `_([A-Za-z]+)$` groups the Quaternius clips by action, so that validation, like a
+  /// leave-one-action-out test, scores actions that training never saw on either character.
+  std::string val_group;
   uint64_t split_seed = 0;
   /// Add a left/right mirrored copy of every training clip (rig/mirror.h; skeleton clips only),
   /// the LaFAN1 literature's augmentation. Validation and test clips are never mirrored.
@@ -121,6 +127,9 @@ RunConfig load_run_config(const std::string& path, const std::vector<std::string
 
 /// Every field, as JSON (the resolved config written into each run directory).
 nlohmann::json to_json(const RunConfig& config);
+
+/// A train.val_metric as logs and summaries name it: "STL1" for stl1, else the key itself.
+std::string val_metric_label(const std::string& val_metric);
 
 /// schedule section <-> ScheduleOptions, shared by training and evaluation.
 schedules::ScheduleOptions read_schedule_options(config::Section s);

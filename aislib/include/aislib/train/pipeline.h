@@ -35,9 +35,15 @@ struct PreparedData {
 
 /// Splits clips (test by pattern or fraction, then validation from the training clips) and fits
 /// the normaliser on root-relative training windows. All clips must share one schema.
+/// `val_group` (a regular expression, data.val_group) makes validation hold out whole groups:
+/// clips whose names give the same match (its first capture group, if any) share a group.
 PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
                           const std::string& test_pattern, double val_fraction, uint64_t split_seed,
-                          int64_t window);
+                          int64_t window, const std::string& val_group = "");
+
+/// The group of a clip name under data.val_group: the regex's first capture group, else its
+/// whole match; the name itself when the regex does not match it or is empty.
+std::string clip_group(const std::string& name, const std::string& val_group);
 
 /// The root-relative, unnormalised training windows the normaliser is fitted on: `window`
 /// frames (the clip if shorter) every window/2 frames of every training clip.
