@@ -23,25 +23,28 @@ experiment:
     paper: [train.steps=50000, data.window=65, model.encoder.bilstm.hidden=256, model.head.mlp.width=256,
             train.val_every=2000, train.batch_size=32]
   # Two rows (issue 18): `ais_bilstm` is the paper-faithful one (the random schedule, r = 0.8);
-  # `recipe` adds the LaFAN1 literature's ingredients, and picks its best checkpoint by the LaFAN1
-  # L2P of clips held out of subjects 1-4 (never subject 5), and turns its training windows to face
-  # +X at frame 9 as the benchmark turns its test windows, draws short transitions more often
-  # (P(n) ∝ 1/n), and starts its head at the `spline_incoming` baseline (the context's velocity
-  # into the transition; docs/models.md), gated by gamma; `transformer_recipe` is the recipe on
-  # the Transformer encoder. What each ingredient gives: experiments/lafan1_ablation.yaml; why the
-  # head is linear, its synthesis residual, the loss plain L1 on the transitions and averaged per
-  # sequence (not the paper's uncertainty-weighted L1): experiments/lafan1_heads.yaml.
+  # `recipe` keeps that schedule and adds the LaFAN1 literature's ingredients: it picks its best
+  # checkpoint by the LaFAN1 L2P of clips held out of subjects 1-4 (never subject 5), mirrors the
+  # training clips, turns its training windows to face +X at frame 9 as the benchmark turns its
+  # test windows, adds time features and an FK position loss, and starts its head at the
+  # `spline_incoming` baseline (the context's velocity into the transition; docs/models.md), gated
+  # by gamma; `transformer_recipe` is the recipe on the Transformer encoder. What each ingredient
+  # gives: experiments/lafan1_ablation.yaml, whose rows took apart the recipe before it dropped the
+  # benchmark's transition layout as its schedule (worse on validation, 0.803 against 0.768: the
+  # ablation's `without_transition` row is this recipe). Why the head is linear, its synthesis
+  # residual, the loss plain L1 on the in-betweens averaged per sequence (not the paper's
+  # uncertainty-weighted L1): experiments/lafan1_heads.yaml.
   variants:
     ais_bilstm: [model.head.name=ais]
-    recipe: [model.head.name=ais, schedule.name=transition, schedule.transition.weighting=inverse,
+    recipe: [model.head.name=ais,
              data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1,
              model.head.interpolation_prior=true, model.head.interpolation=spline_incoming,
              model.head.spline_gate=true, train.val_metric=lafan1_l2p, model.head.mlp.depth=1,
              model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1,
              train.loss_frames=non_keyposes]
     # The same recipe on the Transformer encoder (sizes per scale above: about the Bi-LSTM's cost).
-    transformer_recipe: [model.encoder.name=transformer, model.head.name=ais, schedule.name=transition,
-                         schedule.transition.weighting=inverse, data.mirror=true, data.facing_frame=9,
+    transformer_recipe: [model.encoder.name=transformer, model.head.name=ais,
+                         data.mirror=true, data.facing_frame=9,
                          model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation_prior=true,
                          model.head.interpolation=spline_incoming, model.head.spline_gate=true,
                          train.val_metric=lafan1_l2p, model.head.mlp.depth=1, model.head.synthesis=residual,

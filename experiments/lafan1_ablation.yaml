@@ -1,10 +1,11 @@
-# What each ingredient of the LaFAN1 recipe gives (issue 18): the recipe of lafan1.yaml with one
-# ingredient taken out per row (`without_X`), at the same scales and protocol (train subjects 1-4,
-# test subject 5), beside lafan1.yaml's rows (the paper-faithful `ais_bilstm`, the full `recipe`).
-# Taking out the spline path takes its gate too; taking out the transition schedule (for the
-# random one, r = 0.8) takes its 1/n gap weighting. The head, loss and reduction rows are in
+# What each ingredient of the LaFAN1 recipe gives (issue 18): the recipe lafan1.yaml had up to
+# eb700e4 (on the benchmark's transition layout; pinned as `recipe` below) with one ingredient
+# taken out per row (`without_X`), at the same scales and protocol (train subjects 1-4, test
+# subject 5), beside the paper-faithful `ais_bilstm`. Taking out the spline path takes its gate
+# too; taking out the transition schedule (for the random one, r = 0.8) takes its 1/n gap
+# weighting: that row is lafan1.yaml's recipe now. The head, loss and reduction rows are in
 # experiments/lafan1_heads.yaml.
-#   ais run experiments/lafan1_ablation.yaml scale=quick --jobs 2   # 33 runs, 3 seeds
+#   ais run experiments/lafan1_ablation.yaml scale=quick --jobs 2   # 36 runs, 3 seeds
 defaults: lafan1.yaml
 experiment:
   name: lafan1_ablation
@@ -13,6 +14,12 @@ experiment:
             model.encoder.transformer.layers=2, model.encoder.transformer.heads=4,
             model.encoder.transformer.feedforward=128]
   variants:
+    # The recipe this ablation takes apart: lafan1.yaml's recipe up to eb700e4, trained on the
+    # benchmark's layout (10 context frames, a transition of n ~ 1/n frames, the target). Its
+    # `without_transition` row won on validation (L2P 0.768 against 0.803) and is lafan1.yaml's
+    # recipe since; these two rows pin the earlier recipe so that the table keeps its meaning.
+    recipe: [model.head.name=ais, schedule.name=transition, schedule.transition.weighting=inverse, data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation_prior=true, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes]
+    transformer_recipe: [model.encoder.name=transformer, model.head.name=ais, schedule.name=transition, schedule.transition.weighting=inverse, data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation_prior=true, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes]
     without_transition: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p]
     without_inverse: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, data.mirror=true, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p]
     without_mirror: [model.head.name=ais, model.head.interpolation_prior=true, model.head.mlp.depth=1, model.head.synthesis=residual, train.loss_reduction=sequences, train.loss=l1, train.loss_frames=non_keyposes, schedule.name=transition, schedule.transition.weighting=inverse, data.facing_frame=9, model.time_features=true, train.fk_loss_weight=0.1, model.head.interpolation=spline_incoming, model.head.spline_gate=true, train.val_metric=lafan1_l2p]
