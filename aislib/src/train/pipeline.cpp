@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <regex>
 #include <stdexcept>
 #include <string>
@@ -37,18 +38,29 @@ void warn_constant_slots(const PreparedData& data) {
 
 }  // namespace
 
-std::string clip_group(const std::string& name, const std::string& val_group) {
-  if (val_group.empty()) return name;
-  std::regex pattern;
+namespace {
+
+/// data.val_group compiled once; empty when unset.
+std::optional<std::regex> compile_val_group(const std::string& val_group) {
+  if (val_group.empty()) return std::nullopt;
   try {
-    pattern = std::regex(val_group, std::regex::ECMAScript);
+    return std::regex(val_group, std::regex::ECMAScript);
   } catch (const std::regex_error& e) {
     throw core::Error(core::ErrorClass::kConfig,
                       "val_group '" + val_group + "' is not a regular expression: " + e.what());
   }
+}
+
+std::string group_of(const std::string& name, const std::optional<std::regex>& pattern) {
   std::smatch match;
-  if (!std::regex_search(name, match, pattern)) return name;
+  if (!pattern || !std::regex_search(name, match, *pattern)) return name;
   return match.size() > 1 && match[1].matched ? match[1].str() : match[0].str();
+}
+
+}  // namespace
+
+std::string clip_group(const std::string& name, const std::string& val_group) {
+  return group_of(name, compile_val_group(val_group));
 }
 
 PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
@@ -74,22 +86,24 @@ PreparedData prepare_data(std::vector<rig::Clip> clips, double test_fraction,
   out.test = split.test;
   // Validation clips come out of the training clips, by the same deterministic hash split, of
   // their groups (each clip is its own group unless val_group is set).
-  std::vector<std::string> groups;
+  const auto pattern = compile_val_group(val_group);
+  std::vector<size_t> group_index;  // per training clip, its group in group_view
   std::vector<rig::Clip> group_view;
   for (int i : split.train) {
-    const auto group = clip_group(clips[i].name, val_group);
-    if (std::find(groups.begin(), groups.end(), group) != groups.end()) continue;
-    groups.push_back(group);
-    rig::Clip named;  // the split hashes names only
-    named.name = group;
-    group_view.push_back(std::move(named));
+    const auto group = group_of(clips[i].name, pattern);
+    auto it = std::find_if(group_view.begin(), group_view.end(),
+                           [&](const rig::Clip& g) { return g.name == group; });
+    if (it == group_view.end()) {
+      rig::Clip named;  // the split hashes names only
+      named.name = group;
+      it = group_view.insert(group_view.end(), std::move(named));
+    }
+    group_index.push_back(static_cast<size_t>(it - group_view.begin()));
   }
-  const auto inner = data::split_by_fraction(group_view, val_fraction, split_seed + 1);
-  for (int i : split.train) {
-    const auto group = clip_group(clips[i].name, val_group);
-    const bool held = std::any_of(inner.test.begin(), inner.test.end(),
-                                  [&](int g) { return groups[static_cast<size_t>(g)] == group; });
-    (held ? out.val : out.train).push_back(i);
+  std::vector<bool> held(group_view.size(), false);
+  for (int g : data::split_by_fraction(group_view, val_fraction, split_seed + 1).test) held[g] = true;
+  for (size_t k = 0; k < split.train.size(); ++k) {
+    (held[group_index[k]] ? out.val : out.train).push_back(split.train[k]);
   }
   if (out.train.empty()) throw core::DataError("the split leaves no training clips");
   if (out.val.empty()) out.val = out.train;  // tiny datasets: validate on training clips
