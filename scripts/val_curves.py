@@ -116,6 +116,8 @@ def main():
     parser.add_argument("--png", help="write the curves here")
     parser.add_argument("--markdown", help="write the table with its provenance here")
     args = parser.parse_args()
+    # Read before the PNG is written: rewriting a tracked PNG would make the tree dirty.
+    written_by = provenance("val_curves.py")
     root = pathlib.Path(args.runs)
     keys = {}
     runs = read_runs(root, keys)
@@ -133,7 +135,7 @@ def main():
     if args.png:
         plot(runs, args.png, args.runs, keys)
     if args.markdown:
-        pathlib.Path(args.markdown).write_text(provenance("val_curves.py") + "\n" + table)
+        pathlib.Path(args.markdown).write_text(written_by + "\n" + table)
 
 
 if __name__ == "__main__":
