@@ -62,9 +62,12 @@ experiment:
                                 "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                                 data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
                                 schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
-    # On LaFAN1 CITL also gets the original's global-position loss (the FK loss; docs/baselines.md).
+    # On LaFAN1 CITL also gets the original's global-position loss (the FK loss; docs/baselines.md),
+    # and at medium a token of width 128, as wide as LaFAN1's pose (D = 135; the original's 512 is
+    # wider than its 154 input numbers per frame), not the quick sizes' 64 (docs/baselines.md).
     citl@lafan1: [model.encoder.name=citl, model.head.name=direct, model.head.mlp.depth=1, model.recentre=true,
                   train.fk_loss_weight=0.1,
+                  "medium:model.encoder.citl.width=128", "medium:model.encoder.citl.feedforward=256",
                   "data.source=files", "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                   data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
                   schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]

@@ -97,6 +97,20 @@ TEST_CASE("experiment.* overrides edit the experiment block", "[experiment]") {
         train::read_experiment(scaled, {"scale=medium"}),
         Catch::Contains("experiment.scales.medium") && Catch::Contains("no other experiment key"));
   }
+  SECTION("a scale-qualified variant override applies at its scale only") {
+    auto spec = train::read_experiment(exp, {"experiment.variants.a=[medium:train.steps=9, "
+                                             "model.head.name=interp_only]"});
+    REQUIRE(spec.runs.size() == 2);
+    CHECK(spec.runs[0].second.train.steps == 4);  // quick: the medium-only override is dropped
+    CHECK(spec.runs[0].second.model.head.name == "interp_only");
+    auto medium = train::read_experiment(
+        exp, {"scale=medium", "experiment.variants.a=[medium:train.steps=9]"});
+    CHECK(medium.runs[0].second.train.steps == 9);  // the variant beats the scale's 6
+    CHECK(medium.runs[1].second.train.steps == 6);
+    CHECK_THROWS_WITH(
+        train::read_experiment(exp, {"experiment.variants.a=[mediun:train.steps=9]"}),
+        Catch::Contains("unknown scale 'mediun'") && Catch::Contains("known: quick, medium"));
+  }
   SECTION("a command-line override beats a variant that sets the same key") {
     auto spec = train::read_experiment(exp, {"schedule.ratio=0.7", "train.steps=3"});
     REQUIRE(spec.runs.size() == 2);

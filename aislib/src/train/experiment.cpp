@@ -37,6 +37,12 @@ namespace {
 
 // Variant "name@tag" (the same model on other data, e.g. "citl@lafan1") is reported in row "name".
 std::string row_of(const std::string& variant) { return variant.substr(0, variant.find('@')); }
+/// "a, b, c" for an error message's list of known names; "none" when there are none.
+std::string known_names(const std::vector<std::string>& names) {
+  std::string known;
+  for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
+  return known.empty() ? "none" : known;
+}
 std::string column_of(const std::string& variant) {
   const auto at = variant.find('@');
   return at == std::string::npos ? std::string() : variant.substr(at + 1);
@@ -283,9 +289,8 @@ ExperimentSpec read_experiment(const std::string& path,
   }
   if (!scale_names.empty() &&
       std::find(scale_names.begin(), scale_names.end(), spec.scale) == scale_names.end()) {
-    std::string known;
-    for (const auto& n : scale_names) known += (known.empty() ? "" : ", ") + n;
-    ex.report("scale", "unknown scale '" + spec.scale + "' (known: " + known + ")");
+    ex.report("scale",
+              "unknown scale '" + spec.scale + "' (known: " + known_names(scale_names) + ")");
   }
   scales.finish();
   auto variants = ex.section("variants");
@@ -308,10 +313,7 @@ ExperimentSpec read_experiment(const std::string& path,
     std::string message = "unknown variant set '" + spec.variant_set + "'";
     if (const auto m = config::closest_match(spec.variant_set, set_names); !m.empty())
       message += "; did you mean '" + m + "'?";
-    std::string known;
-    for (const auto& n : set_names) known += (known.empty() ? "" : ", ") + n;
-    ex.report("variant_set",
-              message + " (known: " + (known.empty() ? std::string("none") : known) + ")");
+    ex.report("variant_set", message + " (known: " + known_names(set_names) + ")");
   }
   if (!spec.variant_set.empty()) spec.name += "-" + spec.variant_set;
   for (const auto& [name, value] : variant_overrides) {
@@ -324,10 +326,28 @@ ExperimentSpec read_experiment(const std::string& path,
       it->overrides = list;
     }
   }
-  for (const auto& v : spec.variants) {
+  for (auto& v : spec.variants) {
     if (const auto problem = config::path_component_problem(v.name); !problem.empty()) {
       variants.report(v.name, "variant name " + problem);
     }
+    // "SCALE:key=value" applies at that scale only: a variant may need a setting at one scale
+    // without changing the others' (a key never holds ':', so a colon before '=' is a scale).
+    std::vector<std::string> kept;
+    for (const auto& o : v.overrides) {
+      const auto colon = o.find(':');
+      if (colon == std::string::npos || colon > o.find('=')) {
+        kept.push_back(o);
+        continue;
+      }
+      const auto scale = o.substr(0, colon);
+      if (std::find(scale_names.begin(), scale_names.end(), scale) == scale_names.end()) {
+        variants.report(v.name, "'" + o + "': unknown scale '" + scale +
+                                    "' (known: " + known_names(scale_names) + ")");
+      } else if (scale == spec.scale) {
+        kept.push_back(o.substr(colon + 1));
+      }
+    }
+    v.overrides = std::move(kept);
   }
   variants.finish();
   if (spec.variants.empty()) spec.variants.push_back({"default", {}});
@@ -335,9 +355,8 @@ ExperimentSpec read_experiment(const std::string& path,
   const auto known_baselines = eval::baseline_names();
   for (const auto& b : spec.baselines) {
     if (std::find(known_baselines.begin(), known_baselines.end(), b) == known_baselines.end()) {
-      std::string known;
-      for (const auto& n : known_baselines) known += (known.empty() ? "" : ", ") + n;
-      ex.report("baselines", "unknown baseline '" + b + "' (known: " + known + ")");
+      ex.report("baselines",
+                "unknown baseline '" + b + "' (known: " + known_names(known_baselines) + ")");
     }
   }
   spec.claims = read_claims(ex.section("claims"));
