@@ -268,23 +268,21 @@ void register_eval(py::module_& root) {
                     double clamp_tolerance) {
         batch_check(b);
         ev::SplineOptions o;
-        if (tangents == "auto") {
-          o.tangents = ev::TangentMode::kAuto;
-        } else if (tangents == "clamped") {
-          o.tangents = ev::TangentMode::kClamped;
-        } else if (tangents == "incoming") {
-          o.tangents = ev::TangentMode::kIncoming;
-        } else {
-          raise(PyExc_ValueError, "argument 'tangents': expected 'auto', 'clamped' or 'incoming', got '" +
-                                      tangents + "'");
+        const auto mode = rig::parse_tangent_mode(tangents);
+        if (!mode) {
+          raise(PyExc_ValueError,
+                "argument 'tangents': expected 'auto', 'clamped', 'incoming' or 'blender', got '" +
+                    tangents + "'");
         }
+        o.tangents = *mode;
         o.clamp_tolerance = clamp_tolerance;
         py::gil_scoped_release release;
         return ev::spline(b, o);
       },
       py::arg("batch"), py::arg("tangents") = "auto", py::arg("clamp_tolerance") = 1e-3,
-      "Cubic Hermite spline through the keyposes (Maya-style auto or clamped tangents, or each\n"
-      "key's incoming secant). batch: MaskedBatch with p_prev, p_next [B, N, D]; returns [B, N, D].");
+      "Spline through the keyposes, every slot independently: cubic Hermite with Maya-style auto\n"
+      "or clamped tangents or each key's incoming secant, or 'blender': Blender's AUTO_CLAMPED\n"
+      "Bezier. batch: MaskedBatch with p_prev, p_next [B, N, D]; returns [B, N, D].");
   m.def("baseline_names", &ev::baseline_names);
 
   py::class_<PyPredictor>(m, "Predictor",
@@ -318,7 +316,7 @@ void register_eval(py::module_& root) {
       },
       py::arg("name"),
       "A classical baseline by name: zero_velocity (step), linear, slerp, spline, "
-      "spline_clamped, spline_incoming.");
+      "spline_clamped, spline_incoming, spline_blender.");
 
   // --- evaluator ---
   py::class_<ev::EvalSequence>(m, "EvalSequence",

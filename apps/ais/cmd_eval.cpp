@@ -376,7 +376,7 @@ void register_eval(CLI::App& app) {
       "Score a model or a baseline: STL1/NPSS on algo|rand|prod sets, L2P/L2Q/NPSS on LaFAN1");
   auto args = std::make_shared<EvalArgs>();
   cmd->add_option("--model", args->model,
-                  "baseline:NAME (zero_velocity, step, linear, slerp, spline, spline_clamped, spline_incoming)")
+                  "baseline:NAME (zero_velocity, step, linear, slerp, spline, spline_clamped, spline_incoming, spline_blender)")
       ->required();
   cmd->add_option("--set", args->sets, "algo, rand, prod and/or lafan1 (repeat or comma-separate)")
       ->required()

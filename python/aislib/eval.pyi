@@ -101,7 +101,7 @@ class Predictor:
 
 def baseline(name: str) -> aislib.eval.Predictor:
     """
-    A classical baseline by name: zero_velocity (step), linear, slerp, spline, spline_clamped, spline_incoming.
+    A classical baseline by name: zero_velocity (step), linear, slerp, spline, spline_clamped, spline_incoming, spline_blender.
     """
     ...
 
@@ -170,8 +170,9 @@ def slerp(batch: aislib.rig.MaskedBatch, schema: aislib.rig.RigSchema) -> torch.
 
 def spline(batch: aislib.rig.MaskedBatch, tangents: str = ..., clamp_tolerance: float = ...) -> torch.Tensor:
     """
-    Cubic Hermite spline through the keyposes (Maya-style auto or clamped tangents, or each
-    key's incoming secant). batch: MaskedBatch with p_prev, p_next [B, N, D]; returns [B, N, D].
+    Spline through the keyposes, every slot independently: cubic Hermite with Maya-style auto
+    or clamped tangents or each key's incoming secant, or 'blender': Blender's AUTO_CLAMPED
+    Bezier. batch: MaskedBatch with p_prev, p_next [B, N, D]; returns [B, N, D].
     """
     ...
 

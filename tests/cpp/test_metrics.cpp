@@ -489,7 +489,8 @@ TEST_CASE("spline baseline: Hermite values, no overshoot, flat extrema, exact on
     for (int64_t t = 0; t < 4; ++t) p[0][t][0] = t * t / 2.0;
     p[0][12][0] = 20.0;
     auto keys = rig::keymask_from_indices({0, 1, 2, 3, 12}, N).unsqueeze(0);
-    auto out = eval::spline(rig::make_masked_batch(p, keys, lengths), {eval::TangentMode::kIncoming});
+    auto out =
+        eval::spline(rig::make_masked_batch(p, keys, lengths), {eval::TangentMode::kIncoming});
     const double m0 = 2.5, m1 = (20.0 - 4.5) / 9.0;
     for (int64_t t = 4; t < 12; ++t) {
       const double s = (t - 3) / 9.0, s2 = s * s, s3 = s2 * s;
@@ -503,16 +504,66 @@ TEST_CASE("spline baseline: Hermite values, no overshoot, flat extrema, exact on
     // The first key takes the slope to the next key: keys 0 and 12 alone give a straight line
     // out of 0 (tangent = secant at both ends), i.e. linear interpolation.
     auto two = rig::keymask_from_indices({0, 12}, N).unsqueeze(0);
-    auto line = eval::spline(rig::make_masked_batch(p, two, lengths), {eval::TangentMode::kIncoming});
-    for (int64_t t = 0; t <= 12; ++t) CHECK(line[0][t][0].item<double>() == Approx(20.0 * t / 12).margin(1e-12));
+    auto line =
+        eval::spline(rig::make_masked_batch(p, two, lengths), {eval::TangentMode::kIncoming});
+    for (int64_t t = 0; t <= 12; ++t)
+      CHECK(line[0][t][0].item<double>() == Approx(20.0 * t / 12).margin(1e-12));
+  }
+}
+
+TEST_CASE("spline_blender: Blender's AUTO_CLAMPED Bezier, by hand", "[baselines]") {
+  const int64_t N = 11;
+  auto lengths = torch::tensor(std::vector<int64_t>{N});
+  const eval::SplineOptions blender{eval::TangentMode::kBlender};
+  SECTION("keys 0, 4, 10 at 0, 2, 3: a mean-secant handle at the middle key, flat ends") {
+    auto p = torch::zeros({1, N, 1}, torch::kDouble);
+    p[0][4][0] = 2.0;
+    p[0][10][0] = 3.0;
+    auto keys = rig::keymask_from_indices({0, 4, 10}, N).unsqueeze(0);
+    auto out = eval::spline(rig::make_masked_batch(p, keys, lengths), blender);
+    // Key 4: slope (2/4 + 1/6) / 2 = 1/3; its left handle reaches 4 / 2.5614 frames back. Segment
+    // 0 -> 4: x control points 0, 4/2.5614, 4 - 4/2.5614, 4 are symmetric, so frame 2 is u = 1/2,
+    // where y = (0 + 3 * 0 + 3 * (2 - (1/3) * 4/2.5614) + 2) / 8.
+    const double x_extent = 4 / 2.5614;
+    CHECK(out[0][2][0].item<double>() == Approx((3 * (2 - x_extent / 3) + 2) / 8).margin(1e-9));
+    for (int64_t t : {0, 4, 10}) CHECK(out[0][t][0].item<double>() == p[0][t][0].item<double>());
+    for (int64_t t = 1; t < N; ++t)
+      CHECK(out[0][t][0].item<double>() >= out[0][t - 1][0].item<double>());
+  }
+  SECTION("flat at an extremum; a handle is cut at its neighbour's value, so no overshoot") {
+    // Keys 0, 4, 8: every segment's x control points are symmetric (0, 4/2.5614, 4 - 4/2.5614,
+    // 4), so the segment's midpoint frame is u = 1/2, where y = (y0 + 3 y1 + 3 y2 + y3) / 8.
+    const double x_extent = 4 / 2.5614;
+    auto run = [&](double v4, double v8) {
+      auto p = torch::zeros({1, 9, 1}, torch::kDouble);
+      p[0][4][0] = v4;
+      p[0][8][0] = v8;
+      auto keys = rig::keymask_from_indices({0, 4, 8}, 9).unsqueeze(0);
+      return eval::spline(rig::make_masked_batch(p, keys, torch::tensor(std::vector<int64_t>{9})),
+                          blender);
+    };
+    auto peak = run(1.0, 0.0);  // key 4 is a maximum: flat handles
+    CHECK(peak[0][2][0].item<double>() == Approx((3 * 1.0 + 1.0) / 8).margin(1e-9));
+    CHECK(peak[0][6][0].item<double>() == Approx((1.0 + 3 * 1.0) / 8).margin(1e-9));
+    // 0 -> 1 -> 1.02: the mean secant (1/4 + 0.02/4) / 2 = 0.1275 would carry key 4's right handle
+    // to 1 + 0.1275 x_extent > 1.02, so it is cut to 1.02 and the left handle re-aligned: slope
+    // 0.02 / x_extent.
+    auto cut = run(1.0, 1.02);
+    const double slope = 0.02 / x_extent;
+    CHECK(cut[0][2][0].item<double>() == Approx((3 * (1 - slope * x_extent) + 1) / 8).margin(1e-9));
+    CHECK(cut[0][6][0].item<double>() == Approx((1 + 3 * 1.02 + 3 * 1.02 + 1.02) / 8).margin(1e-9));
+    for (int64_t t = 4; t <= 8; ++t) {
+      CHECK(cut[0][t][0].item<double>() >= 1.0 - 1e-12);
+      CHECK(cut[0][t][0].item<double>() <= 1.02 + 1e-12);
+    }
   }
 }
 
 TEST_CASE("baselines are found by name, case-insensitively, with a list of names on error",
           "[baselines]") {
-  CHECK(eval::baseline_names() ==
-        std::vector<std::string>{"zero_velocity", "linear", "slerp", "spline", "spline_clamped",
-                                 "spline_incoming"});
+  CHECK(eval::baseline_names() == std::vector<std::string>{"zero_velocity", "linear", "slerp",
+                                                           "spline", "spline_clamped",
+                                                           "spline_incoming", "spline_blender"});
   auto p = torch::arange(5, torch::kDouble).view({1, 5, 1});
   auto batch = rig::make_masked_batch(p, torch::zeros({1, 5}, torch::kBool),
                                       torch::tensor(std::vector<int64_t>{5}));
@@ -521,7 +572,7 @@ TEST_CASE("baselines are found by name, case-insensitively, with a list of names
   CHECK(torch::equal(eval::make_baseline("Linear")(batch, schema), p));
   CHECK_THROWS_WITH(eval::make_baseline("cubic"),
                     "unknown baseline 'cubic' (known: zero_velocity, linear, slerp, spline, "
-                    "spline_clamped, spline_incoming, step)");
+                    "spline_clamped, spline_incoming, spline_blender, step)");
 }
 
 // ------------------------------------------------------------------------------------------------

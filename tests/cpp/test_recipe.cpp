@@ -388,6 +388,12 @@ TEST_CASE("the spline interpolation path starts the learned heads at the spline 
   const auto incoming = eval::spline(batch, {eval::TangentMode::kIncoming});
   REQUIRE(!torch::allclose(incoming, spline, 0, 1e-3));
   CHECK(torch::allclose(model->forward(batch).p_pred, incoming, 0, 1e-5));
+  // spline_blender: Blender's AUTO_CLAMPED Bezier.
+  c.head.interpolation = "spline_blender";
+  model = models::build_model(c, schema);
+  const auto blender = eval::spline(batch, {eval::TangentMode::kBlender});
+  REQUIRE(!torch::allclose(blender, spline, 0, 1e-3));
+  CHECK(torch::allclose(model->forward(batch).p_pred, blender, 0, 1e-5));
 }
 
 TEST_CASE("the spline gate scales the spline's offset by gamma = 1 + MLP(h), starting at 1", "[recipe]") {

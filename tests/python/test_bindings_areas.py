@@ -102,7 +102,7 @@ def test_schema_normalizer_and_masking():
            + (-2 * s**3 + 3 * s**2) * poses[0, 9] + (s**3 - s**2) * 5 * m1)
     assert torch.allclose(inc[0, 5], ref, atol=1e-5)
     assert torch.allclose(aislib.eval.baseline("spline_incoming")(mb, schema), inc)
-    with pytest.raises(ValueError, match="'auto', 'clamped' or 'incoming'"):
+    with pytest.raises(ValueError, match="'auto', 'clamped', 'incoming' or 'blender'"):
         aislib.eval.spline(mb, tangents="cubic")
     assert aislib.eval.baseline("slerp")(mb, schema).shape == (2, 10, 9)
 

@@ -195,7 +195,7 @@ ModelConfig read_model_config(Section model, const ModelChoices& choices) {
     head.report("synthesis", "residual synthesis is for the ais head only, not '" + c.head.name + "'");
   }
   c.head.interpolation =
-      head.choice("interpolation", c.head.interpolation, {"linear", "spline", "spline_incoming"}, "interpolation path");
+      head.choice("interpolation", c.head.interpolation, {"linear", "spline", "spline_incoming", "spline_blender"}, "interpolation path");
   if (c.head.interpolation != "linear" &&
       std::find(learned_interpolation.begin(), learned_interpolation.end(), c.head.name) == learned_interpolation.end()) {
     head.report("interpolation", "the spline path is for heads with a learned interpolation (ais, interp_only, interp_offset), not '" +

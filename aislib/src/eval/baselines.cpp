@@ -97,6 +97,10 @@ const std::vector<Entry>& registry() {
        [](const rig::MaskedBatch& b, const rig::RigSchema&) {
          return spline(b, SplineOptions{TangentMode::kIncoming});
        }},
+      {"spline_blender",
+       [](const rig::MaskedBatch& b, const rig::RigSchema&) {
+         return spline(b, SplineOptions{TangentMode::kBlender});
+       }},
   };
   return entries;
 }

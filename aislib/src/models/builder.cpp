@@ -1,8 +1,7 @@
 #include "aislib/models/builder.h"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
+#include <nlohmann/json.hpp>
 
 #include "aislib/models/mlp.h"
 #include "aislib/models/registry.h"
@@ -69,8 +68,13 @@ rig::RigSchema schema_from_config(const config::RigConfig& rig) {
 namespace {
 /// The tangents of the head's spline path (config::HeadConfig::interpolation); none for "linear".
 std::optional<rig::TangentMode> spline_tangents(const config::HeadConfig& head) {
+  // "spline" is the auto tangents; "spline_MODE" any other mode (config validation lists them).
   if (head.interpolation == "linear") return std::nullopt;
-  return head.interpolation == "spline_incoming" ? rig::TangentMode::kIncoming : rig::TangentMode::kAuto;
+  if (head.interpolation == "spline") return rig::TangentMode::kAuto;
+  const auto mode =
+      rig::parse_tangent_mode(head.interpolation.substr(std::string("spline_").size()));
+  if (!mode) throw std::invalid_argument("unknown interpolation path '" + head.interpolation + "'");
+  return *mode;
 }
 }  // namespace
 
@@ -96,7 +100,8 @@ Model build_model(const config::ModelConfig& config, const rig::RigSchema& schem
   auto encoder = encoder_registry().get(config.encoder.name)(config.encoder, inputs);
   auto head = head_registry().get(config.head.name)(
       head_options(config.head, encoder->output_dim(), layout));
-  auto options = ModelOptions().enforce_keyposes(config.enforce_keyposes).time_features(config.time_features);
+  auto options =
+      ModelOptions().enforce_keyposes(config.enforce_keyposes).time_features(config.time_features);
   if (normalizer != nullptr) options.interpolated(normalizer->constant_slots());
   // The constant slots take the head's own fixed path: linear interpolation, or its spline.
   options.interpolated_spline(spline_tangents(config.head));

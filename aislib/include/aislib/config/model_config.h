@@ -103,8 +103,9 @@ struct HeadConfig {
   /// interpolation_prior the head starts at the spline baseline and alpha still retimes between
   /// the keyposes. For keys as an animator sets them, whose in-betweens a DCC draws as splines.
   /// "spline_incoming": the same with each key's incoming secant as its tangent
-  /// (eval::spline_incoming): after LaFAN1's context frames, the context's velocity. Not in the
-  /// paper.
+  /// (eval::spline_incoming): after LaFAN1's context frames, the context's velocity.
+  /// "spline_blender": Blender's AUTO_CLAMPED Bezier (eval::spline_blender), the in-betweens of
+  /// keys set in Blender with its default handles. Not in the paper.
   std::string interpolation = "linear";
   /// ais, with a spline interpolation path: scale the spline's offset from linear interpolation
   /// per frame and dimension by gamma = 1 + MLP^gamma(h), its last layer zero at initialisation

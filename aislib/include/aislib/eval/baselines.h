@@ -42,7 +42,8 @@ using SplineOptions = rig::SplineOptions;
 torch::Tensor spline(const rig::MaskedBatch& batch, const SplineOptions& options = {});
 
 /// The baselines by name, case-insensitive: "zero_velocity" (alias "step"), "linear", "slerp",
-/// "spline" (auto tangents), "spline_clamped", "spline_incoming". An unknown name throws std::invalid_argument
+/// "spline" (auto tangents), "spline_clamped", "spline_incoming", "spline_blender" (Blender's
+/// AUTO_CLAMPED Bézier, the default of keys set in Blender). An unknown name throws std::invalid_argument
 /// listing the known ones.
 Predictor make_baseline(const std::string& name);
 /// Canonical names, in registry order.

@@ -59,7 +59,7 @@ struct HeadOptions {
   TORCH_ARG(bool, residual_synthesis) = false;
   /// ais, interp_only, interp_offset: the interpolation path is the learned linear interpolation
   /// plus the keypose spline's offset from linear interpolation (interpolation_path;
-  /// config::HeadConfig::interpolation = spline | spline_incoming).
+  /// config::HeadConfig::interpolation = spline | spline_incoming | spline_blender).
   TORCH_ARG(bool, spline_interpolation) = false;
   /// The tangents of that spline.
   TORCH_ARG(rig::TangentMode, spline_tangents) = rig::TangentMode::kAuto;

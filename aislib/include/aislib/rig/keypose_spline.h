@@ -4,6 +4,10 @@
 
 #include <torch/types.h>
 
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "aislib/rig/masking.h"
 
 namespace aislib::rig {
@@ -23,7 +27,21 @@ enum class TangentMode {
   /// LaFAN1 benchmark's 10 context frames, a transition leaves its last context frame at that
   /// frame's velocity and reaches the target along the transition's own secant.
   kIncoming,
+  /// Blender's AUTO_CLAMPED Bézier handles (F-curves, no smoothing), the default of a key set in
+  /// Blender: the handle slope is the mean of the two secants, each handle's x-extent is its
+  /// segment (at most 5× the other one) / 2.5614; flat at local extrema and at the first and last
+  /// keys (constant extrapolation); a handle that would pass its neighbouring key's value is
+  /// clamped to it and the other handle re-aligned. The segment is the 2-D cubic Bézier in
+  /// (frame, value), solved for the frame.
+  kBlender,
 };
+
+/// "auto", "clamped", "incoming", "blender".
+const char* to_string(TangentMode mode);
+/// The mode that to_string names `name`; std::nullopt for any other name.
+std::optional<TangentMode> parse_tangent_mode(const std::string& name);
+/// Every mode, in declaration order.
+const std::vector<TangentMode>& tangent_modes();
 
 struct SplineOptions {
   TangentMode tangents = TangentMode::kAuto;
