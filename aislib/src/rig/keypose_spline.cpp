@@ -100,8 +100,9 @@ torch::Tensor keypose_spline(const MaskedBatch& batch, const SplineOptions& opti
   auto dl = (p - va) / span(t - a);  // secant to the previous key
   auto dr = (vc - p) / span(c - t);  // secant to the next key
   auto smooth = (vc - va) / span(c - a);
-  if (options.tangents == TangentMode::kBlender)
+  if (options.tangents == TangentMode::kBlender) {
     return blender_spline(batch, t, a, c, va, vc, dl, dr);
+  }
   torch::Tensor m;
   if (options.tangents == TangentMode::kAuto) {
     auto bound = 3 * torch::minimum(dl.abs(), dr.abs());
