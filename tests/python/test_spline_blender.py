@@ -38,7 +38,7 @@ def test_spline_blender_redraws_blenders_auto_clamped_curves():
     assert worst < 1e-6
 
 
-def test_spline_blender_by_name_and_unknown_mode():
+def test_spline_blender_by_name():
     p = torch.tensor([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 3.0], dtype=torch.float64).view(1, -1, 1)
     mb = aislib.rig.make_masked_batch(p, keys=[[0, 3, 6]])
     schema = aislib.rig.RigSchema([aislib.rig.Controller(
@@ -46,6 +46,6 @@ def test_spline_blender_by_name_and_unknown_mode():
     out = aislib.eval.spline(mb, tangents="blender")
     assert torch.allclose(aislib.eval.baseline("spline_blender")(mb, schema), out)
     assert "spline_blender" in aislib.eval.baseline_names()
-    # Segments of equal length around a maximum: flat handles, so frame 1.5 of 0 -> 3 would be
-    # u = 1/2; at integer frames the curve rises monotonically to the key and stays below it.
+    # 0 -> 1 -> 3 rises, and AUTO_CLAMPED handles never pass a neighbouring key: the segment
+    # 0 -> 3 rises monotonically and stays below key 3's value.
     assert 0 < float(out[0, 1, 0]) < float(out[0, 2, 0]) < 1

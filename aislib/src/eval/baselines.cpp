@@ -83,25 +83,22 @@ struct Entry {
 };
 
 const std::vector<Entry>& registry() {
-  static const std::vector<Entry> entries = {
-      {"zero_velocity",
-       [](const rig::MaskedBatch& b, const rig::RigSchema&) { return zero_velocity(b); }},
-      {"linear", [](const rig::MaskedBatch& b, const rig::RigSchema&) { return linear(b); }},
-      {"slerp", [](const rig::MaskedBatch& b, const rig::RigSchema& s) { return slerp(b, s); }},
-      {"spline", [](const rig::MaskedBatch& b, const rig::RigSchema&) { return spline(b); }},
-      {"spline_clamped",
-       [](const rig::MaskedBatch& b, const rig::RigSchema&) {
-         return spline(b, SplineOptions{TangentMode::kClamped});
-       }},
-      {"spline_incoming",
-       [](const rig::MaskedBatch& b, const rig::RigSchema&) {
-         return spline(b, SplineOptions{TangentMode::kIncoming});
-       }},
-      {"spline_blender",
-       [](const rig::MaskedBatch& b, const rig::RigSchema&) {
-         return spline(b, SplineOptions{TangentMode::kBlender});
-       }},
-  };
+  static const std::vector<Entry> entries = [] {
+    std::vector<Entry> e = {
+        {"zero_velocity",
+         [](const rig::MaskedBatch& b, const rig::RigSchema&) { return zero_velocity(b); }},
+        {"linear", [](const rig::MaskedBatch& b, const rig::RigSchema&) { return linear(b); }},
+        {"slerp", [](const rig::MaskedBatch& b, const rig::RigSchema& s) { return slerp(b, s); }},
+    };
+    // One spline per tangent mode, named as the heads' interpolation paths name them.
+    for (auto mode : rig::tangent_modes()) {
+      e.push_back(
+          {rig::spline_name(mode), [mode](const rig::MaskedBatch& b, const rig::RigSchema&) {
+             return spline(b, SplineOptions{mode});
+           }});
+    }
+    return e;
+  }();
   return entries;
 }
 

@@ -68,11 +68,8 @@ rig::RigSchema schema_from_config(const config::RigConfig& rig) {
 namespace {
 /// The tangents of the head's spline path (config::HeadConfig::interpolation); none for "linear".
 std::optional<rig::TangentMode> spline_tangents(const config::HeadConfig& head) {
-  // "spline" is the auto tangents; "spline_MODE" any other mode (config validation lists them).
   if (head.interpolation == "linear") return std::nullopt;
-  if (head.interpolation == "spline") return rig::TangentMode::kAuto;
-  const auto mode =
-      rig::parse_tangent_mode(head.interpolation.substr(std::string("spline_").size()));
+  const auto mode = rig::parse_spline_name(head.interpolation);
   if (!mode) throw std::invalid_argument("unknown interpolation path '" + head.interpolation + "'");
   return *mode;
 }

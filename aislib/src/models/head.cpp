@@ -42,11 +42,9 @@ void print_head(std::ostream& stream, const std::string& name, const HeadOptions
          << ", activation=" << options.mlp_activation() << ", dropout=" << options.mlp_dropout()
          << (options.interpolation_prior() ? ", interpolation_prior" : "")
          << (options.residual_synthesis() ? ", residual_synthesis" : "")
-         << (!options.spline_interpolation() ? ""
-             : options.spline_tangents() == rig::TangentMode::kAuto
-                 ? ", interpolation=spline"
-                 : std::string(", interpolation=spline_") +
-                       rig::to_string(options.spline_tangents()))
+         << (options.spline_interpolation()
+                 ? ", interpolation=" + rig::spline_name(options.spline_tangents())
+                 : std::string())
          << (options.spline_gate() ? ", spline_gate" : "") << ")";
 }
 

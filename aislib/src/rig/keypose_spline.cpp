@@ -99,10 +99,10 @@ torch::Tensor keypose_spline(const MaskedBatch& batch, const SplineOptions& opti
   };
   auto dl = (p - va) / span(t - a);  // secant to the previous key
   auto dr = (vc - p) / span(c - t);  // secant to the next key
-  auto smooth = (vc - va) / span(c - a);
   if (options.tangents == TangentMode::kBlender) {
     return blender_spline(batch, t, a, c, va, vc, dl, dr);
   }
+  auto smooth = (vc - va) / span(c - a);
   torch::Tensor m;
   if (options.tangents == TangentMode::kAuto) {
     auto bound = 3 * torch::minimum(dl.abs(), dr.abs());
@@ -152,6 +152,17 @@ const char* to_string(TangentMode mode) {
 std::optional<TangentMode> parse_tangent_mode(const std::string& name) {
   for (auto mode : tangent_modes()) {
     if (name == to_string(mode)) return mode;
+  }
+  return std::nullopt;
+}
+
+std::string spline_name(TangentMode mode) {
+  return mode == TangentMode::kAuto ? "spline" : std::string("spline_") + to_string(mode);
+}
+
+std::optional<TangentMode> parse_spline_name(const std::string& name) {
+  for (auto mode : tangent_modes()) {
+    if (name == spline_name(mode)) return mode;
   }
   return std::nullopt;
 }

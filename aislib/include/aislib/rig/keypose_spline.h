@@ -42,6 +42,11 @@ const char* to_string(TangentMode mode);
 std::optional<TangentMode> parse_tangent_mode(const std::string& name);
 /// Every mode, in declaration order.
 const std::vector<TangentMode>& tangent_modes();
+/// The spline's name as the baselines and the heads' interpolation paths give it: "spline" for
+/// kAuto, else "spline_" + to_string(mode).
+std::string spline_name(TangentMode mode);
+/// The mode whose spline_name is `name`; std::nullopt for any other name.
+std::optional<TangentMode> parse_spline_name(const std::string& name);
 
 struct SplineOptions {
   TangentMode tangents = TangentMode::kAuto;
