@@ -166,6 +166,8 @@ TEST_CASE("ais run writes results NAME-SCALE with their provenance, and provenan
         text, Catch::Contains(" run " + exp) && Catch::Contains("experiment.variants.random_0.8="));
   }
   CHECK_THAT(csv, Catch::StartsWith("# written by: `ais run "));
+  CHECK_THAT(md, Catch::Contains("\n- runs: 2 runs, all trained by this command; trained at "));
+  CHECK_THAT(csv, Catch::Contains("\n# runs: 2 runs, all trained by this command; trained at "));
   CHECK_THAT(csv, Catch::Contains("\nmodel,set,metric,mean,std,seeds\n"));
   for (const char* v : {"a", "random_0.8"}) {
     const auto p =
@@ -186,6 +188,9 @@ TEST_CASE("ais run writes results NAME-SCALE with their provenance, and provenan
                                           "--jobs",
                                           "2"};
   CHECK(testing::run_ais(again) == 0);
+  // ... and says so: its wall time is not the table's cost.
+  CHECK_THAT(read_text(dir + "/results/sweep-quick.md"),
+             Catch::Contains("\n- runs: 2 runs, all reused from earlier commands; trained at "));
   // ... but never runs trained with another config: exit 4, naming the runs and the keys.
   auto changed = again;
   changed.push_back("train.batch_size=3");
@@ -197,6 +202,23 @@ TEST_CASE("ais run writes results NAME-SCALE with their provenance, and provenan
                        Catch::Contains("train.batch_size: 2 -> 3") &&
                        Catch::Contains("delete them, or pass another --runs-dir"));
   fs::remove_all(dir);
+}
+
+TEST_CASE("describe_run_origins counts the reused runs and each revision's runs and time",
+          "[experiment]") {
+  using train::RunOrigin;
+  const std::string a = "0123456789abcdef0123456789abcdef01234567";
+  const std::string b = "fedcba9876543210fedcba9876543210fedcba98-dirty";
+  CHECK(train::describe_run_origins({}).empty());
+  CHECK(train::describe_run_origins({RunOrigin{a, 30.0, false}}) ==
+        "1 run, trained by this command; trained at 0123456 (1 run, 30.0 s of training)");
+  CHECK(train::describe_run_origins(
+            {RunOrigin{a, 100.0, true}, RunOrigin{b, 50.0, false}, RunOrigin{a, 200.0, true}}) ==
+        "3 runs: 1 trained by this command, 2 reused; trained at 0123456 (2 runs, 5 min 00 s of "
+        "training), fedcba9-dirty (1 run, 50.0 s of training)");
+  CHECK(train::describe_run_origins({RunOrigin{"unknown", -1, true}, RunOrigin{a, 5, true}}) ==
+        "2 runs, all reused from earlier commands; trained at unknown (1 run, training time not "
+        "recorded for some), 0123456 (1 run, 5.0 s of training)");
 }
 
 TEST_CASE("compare_pair: the mean paired difference, its bootstrap interval and the verdict",

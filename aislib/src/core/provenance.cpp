@@ -96,6 +96,7 @@ std::string provenance_lines(const Provenance& p, const std::string& prefix) {
   out += prefix + "wall time: " + format_duration(p.wall_seconds) + "\n";
   out += prefix + "machine: " + p.machine_start + " at the start" +
          (p.load_end >= 0 ? fmt::format(", {:.2f} at the end", p.load_end) : std::string()) + "\n";
+  if (!p.runs.empty()) out += prefix + "runs: " + p.runs + "\n";
   return out;
 }
 

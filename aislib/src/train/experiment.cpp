@@ -123,7 +123,72 @@ void write_run_provenance(const std::string& dir, const ExperimentProvenance& p,
   core::write_file_atomic(dir + "/provenance.json", j.dump(2) + "\n");
 }
 
+/// A run directory's RunOrigin: provenance.json (written by the runner when the run finished),
+/// then meta.json (written by the trainer) for what the first lacks.
+RunOrigin read_run_origin(const std::string& dir, bool reused) {
+  RunOrigin o;
+  o.reused = reused;
+  for (const char* file : {"/provenance.json", "/meta.json"}) {
+    if (!fs::exists(dir + file)) continue;
+    try {
+      const auto j = nlohmann::json::parse(core::read_text_file(dir + file));
+      if (o.revision.empty() && j.contains("git_revision"))
+        o.revision = j.at("git_revision").get<std::string>();
+      if (o.train_seconds < 0 && j.contains("train_wall_seconds"))
+        o.train_seconds = j.at("train_wall_seconds").get<double>();
+    } catch (const nlohmann::json::exception&) {
+      // Provenance only: a damaged file leaves the field unknown.
+    }
+  }
+  if (o.revision.empty()) o.revision = "unknown";
+  return o;
+}
+
+/// "1a2b3c4" or "1a2b3c4-dirty" from a full revision.
+std::string short_revision(const std::string& revision) {
+  const auto hex = revision.find_first_not_of("0123456789abcdef");
+  const size_t sha = hex == std::string::npos ? revision.size() : hex;
+  if (sha < 7) return revision;
+  return revision.substr(0, 7) + revision.substr(sha);
+}
+
 }  // namespace
+
+std::string describe_run_origins(const std::vector<RunOrigin>& runs) {
+  if (runs.empty()) return "";
+  const auto reused = static_cast<size_t>(
+      std::count_if(runs.begin(), runs.end(), [](const RunOrigin& o) { return o.reused; }));
+  const size_t n = runs.size();
+  std::string out = fmt::format("{} run{}", n, n == 1 ? "" : "s");
+  if (reused == 0) {
+    out += n == 1 ? ", trained by this command" : ", all trained by this command";
+  } else if (reused == n) {
+    out += n == 1 ? ", reused from an earlier command" : ", all reused from earlier commands";
+  } else {
+    out += fmt::format(": {} trained by this command, {} reused", n - reused, reused);
+  }
+  // Revisions in order of first appearance, with their run counts and training time.
+  std::vector<std::string> order;
+  std::map<std::string, std::pair<size_t, double>> by_revision;
+  std::map<std::string, bool> untimed;
+  for (const auto& o : runs) {
+    if (!by_revision.count(o.revision)) order.push_back(o.revision);
+    auto& [count, seconds] = by_revision[o.revision];
+    ++count;
+    if (o.train_seconds >= 0) seconds += o.train_seconds;
+    if (o.train_seconds < 0) untimed[o.revision] = true;
+  }
+  out += "; trained at ";
+  for (size_t i = 0; i < order.size(); ++i) {
+    const auto& [count, seconds] = by_revision.at(order[i]);
+    out += (i > 0 ? ", " : "") + short_revision(order[i]) +
+           fmt::format(" ({} run{}, ", count, count == 1 ? "" : "s") +
+           (untimed.count(order[i]) ? "training time not recorded for some"
+                                    : core::format_duration(seconds) + " of training") +
+           ")";
+  }
+  return out;
+}
 
 std::vector<std::string> read_override_file(const std::string& path) {
   YAML::Node node;
@@ -509,6 +574,9 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
     }
     todo.emplace_back(dir, cfg.name);
   }
+  std::set<std::string> trained_here;
+  for (const auto& [dir, name] : todo) trained_here.insert(dir);
+  std::vector<RunOrigin> origins;  // the table's runs, for the results file's "runs:" line
   if (jobs > 1 && !options.ais_binary.empty() && todo.size() > 1) {
     // Independent runs in parallel processes, the cores split between them.
     std::vector<pid_t> running;
@@ -626,6 +694,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
         throw core::Error(core::ErrorClass::kGeneric, cfg.name + " was interrupted");
       write_run_provenance(dir, result.provenance, seconds_since(train_start));
     }
+    origins.push_back(read_run_origin(dir, trained_here.count(dir) == 0));
     // 2. Evaluate (cached in the run directory).
     const std::string eval_path = dir + "/eval.json";
     nlohmann::json ev;
@@ -775,6 +844,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
     result.claims.push_back(std::move(cr));
   }
   result.provenance.wall_seconds = seconds_since(started);
+  result.provenance.runs = describe_run_origins(origins);
   result.provenance.load_end = core::machine_info().load1;
   result.markdown = format_markdown(result, spec.name + " (" + spec.scale + ")");
   result.csv = format_csv(result);

@@ -37,13 +37,17 @@ struct Provenance {
   std::string machine_start;  ///< cores, CPU, host, load at the start (describe)
   double load_end = -1;       ///< 1-minute load average at the end
   double wall_seconds = 0;
+  /// Where the numbers' runs were trained, when the job reuses earlier runs ("" when not
+  /// applicable): see train::describe_run_origins.
+  std::string runs;
 };
 
 /// A Provenance for a job starting now: revision, time and machine filled in.
 Provenance start_provenance(std::string command);
 
 /// The provenance as lines `prefix key: value` (a markdown list with "- ", CSV comments with
-/// "# "): written by, revision, started, wall time, machine. Empty when no revision is set.
+/// "# "): written by, revision, started, wall time, machine, and runs when set. Empty when no
+/// revision is set.
 std::string provenance_lines(const Provenance& p, const std::string& prefix);
 
 }  // namespace aislib::core

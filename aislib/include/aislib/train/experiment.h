@@ -113,6 +113,20 @@ struct ExperimentOptions {
 /// run trained by this invocation) into the run's provenance.json.
 using ExperimentProvenance = core::Provenance;
 
+/// Where one run of a table was trained: its revision and training time, from the run
+/// directory's provenance.json (or meta.json), and whether this command trained it.
+struct RunOrigin {
+  std::string revision;       ///< "<sha>[-dirty]", "unknown" when the run directory has none
+  double train_seconds = -1;  ///< training wall time, -1 when not recorded
+  bool reused = false;        ///< finished before this command started
+};
+
+/// The results file's "runs:" line: how many runs were trained by this command and how many
+/// reused, and each revision they were trained at with its run count and training time, e.g.
+/// "6 runs: 2 trained by this command, 4 reused; trained at 1a2b3c4 (4 runs, 3 min 10 s of
+/// training), 5d6e7f8 (2 runs, 1 min 02 s)". A reused table's wall time is not its cost; this is.
+std::string describe_run_origins(const std::vector<RunOrigin>& runs);
+
 /// The run directory of run i of an experiment (runs_dir/NAME/SCALE/VARIANT/seedS).
 std::string experiment_run_dir(const ExperimentSpec& spec, const ExperimentOptions& options,
                                size_t i);
