@@ -125,9 +125,10 @@ def main():
     text = markdown(rows)
     print(text)
     if args.markdown:
+        written_by = provenance("head_stats.py")  # before the file is truncated (a tracked file)
         with open(args.markdown, "w") as f:
             f.write("### head statistics\n\n<!-- written by scripts/head_stats.py: do not edit by hand -->\n"
-                    + provenance("head_stats.py") + "\n" + text)
+                    + written_by + "\n" + text)
 
 
 if __name__ == "__main__":

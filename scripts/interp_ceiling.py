@@ -74,9 +74,10 @@ def main():
     text = "\n".join(lines) + "\n"
     print(text)
     if markdown:
+        written_by = provenance("interp_ceiling.py")  # before the file is truncated (a tracked file)
         with open(markdown, "w") as f:
             f.write("### interpolation ceiling\n\n<!-- written by scripts/interp_ceiling.py: do not edit by hand -->\n"
-                    + provenance("interp_ceiling.py") + "\n" + text)
+                    + written_by + "\n" + text)
 
 
 if __name__ == "__main__":
