@@ -74,6 +74,13 @@ PyPredictor make_predictor(const py::object& obj) {
     p.subject.predictor = python_predictor(py::reinterpret_borrow<py::function>(obj));
     p.label = "python";
     p.subject.label = "python";
+    // A callable that declares its rig and normaliser (attributes `schema`, `normalizer`; e.g. a
+    // wrapper around a checkpoint's Predictor) is scored as a model: normalised poses of its rig.
+    // Without them it gets the evaluator's raw poses, as a baseline does.
+    if (py::hasattr(obj, "schema") && !obj.attr("schema").is_none())
+      p.subject.schema = obj.attr("schema").cast<rig::RigSchema>();
+    if (py::hasattr(obj, "normalizer") && !obj.attr("normalizer").is_none())
+      p.subject.normalizer = obj.attr("normalizer").cast<rig::Normalizer>();
     return p;
   }
   raise(PyExc_TypeError,
@@ -415,7 +422,10 @@ void register_eval(py::module_& root) {
       },
       py::arg("bench"), py::arg("predictor"),
       "L2P, L2Q and NPSS per gap, as `ais eval --set lafan1`: baseline 'zero_velocity' and "
-      "'slerp' are the benchmark's Zero-V and Interp; models run in their own rig.");
+      "'slerp' are the benchmark's Zero-V and Interp; models run in their own rig. A Python "
+      "callable gets raw poses in the benchmark's rig, unless it carries `schema` and "
+      "`normalizer` attributes (copy them from the Predictor it wraps): then it gets normalised "
+      "poses of that rig, as the model does.");
 }
 
 }  // namespace aislib::bindings

@@ -110,7 +110,7 @@ def baseline_names() -> List[str]:
 
 def evaluate_lafan1(bench: aislib.eval.Lafan1Benchmark, predictor: object) -> list:
     """
-    L2P, L2Q and NPSS per gap, as `ais eval --set lafan1`: baseline 'zero_velocity' and 'slerp' are the benchmark's Zero-V and Interp; models run in their own rig.
+    L2P, L2Q and NPSS per gap, as `ais eval --set lafan1`: baseline 'zero_velocity' and 'slerp' are the benchmark's Zero-V and Interp; models run in their own rig. A Python callable gets raw poses in the benchmark's rig, unless it carries `schema` and `normalizer` attributes (copy them from the Predictor it wraps): then it gets normalised poses of that rig, as the model does.
     """
     ...
 
