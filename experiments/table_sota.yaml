@@ -5,10 +5,12 @@
 # keyframes (CITL, CondMDI). Left: the Algo, Rand and Prod sets of the generated production-style
 # data. Right: the LaFAN1 protocol (gaps 5/15/30/45), where every model is trained with one
 # schedule, the benchmark's own layout (variants "<row>@lafan1"; `transition`: 10 context frames, a
-# gap of 5-45, the target); CondMDI is not run there (as in the paper). The paper trains every
+# gap of 5-45 drawn with P(n) ∝ 1/n as Δ-Interpolator does, the target); CondMDI is not run there
+# (as in the paper). The paper trains every
 # model there with "the same random keypose schedule as prior work"; i.i.d. random keys
 # (r = 0.8) almost never leave a gap of 30-45 frames (0.8^30 = 1e-3), and CITL, a direct
-# synthesis, then lost to Zero-V's NPSS at gaps 30 and 45 (docs/baselines.md, issue 19).
+# synthesis, then lost to Zero-V's NPSS at gaps 30 and 45; with gaps drawn uniformly it lost at
+# gap 5 instead (docs/baselines.md, issue 19).
 #   ais run experiments/table_sota.yaml scale=quick     # ~15-20 min on 2 shared cores
 #   ais run experiments/table_sota.yaml scale=medium --jobs 2   # 3 seeds, 21 held-out clips
 #   ais run experiments/table_sota.yaml scale=paper --jobs 4
@@ -60,21 +62,26 @@ experiment:
     ais_bilstm@lafan1: [model.head.name=ais, "data.source=files",
                         "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                         data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
-                        schedule.name=transition, schedule.augmentation=0]
+                        schedule.name=transition, schedule.transition.weighting=inverse,
+                  schedule.augmentation=0]
     delta_interpolator@lafan1: [model.encoder.name=delta_interpolator, model.head.name=slerp_offset,
                                 model.head.mlp.depth=1, "data.source=files",
                                 "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                                 data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
-                                schedule.name=transition, schedule.augmentation=0]
+                                schedule.name=transition, schedule.transition.weighting=inverse,
+                  schedule.augmentation=0]
     # On LaFAN1 CITL also gets the original's global-position loss (the FK loss; docs/baselines.md),
     # and at medium a token of width 128, as wide as LaFAN1's pose (D = 135; the original's 512 is
-    # wider than its 154 input numbers per frame), not the quick sizes' 64 (docs/baselines.md).
+    # wider than its 154 input numbers per frame), not the quick sizes' 64 (docs/baselines.md);
+    # and 9,000 steps, as its validation curve still fell by 6 % in the last quarter of 6,000.
     citl@lafan1: [model.encoder.name=citl, model.head.name=direct, model.head.mlp.depth=1, model.recentre=true,
                   train.fk_loss_weight=0.1,
                   "medium:model.encoder.citl.width=128", "medium:model.encoder.citl.feedforward=256",
+                  "medium:train.steps=9000",
                   "data.source=files", "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                   data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
-                  schedule.name=transition, schedule.augmentation=0]
+                  schedule.name=transition, schedule.transition.weighting=inverse,
+                  schedule.augmentation=0]
   # Zero-V (hold the last keypose) on every set: a learned model must at least beat it (issue 19).
   baselines: [zero_velocity, slerp, spline]
   # `variants=tuned`: the four keyframe-set rows with the configurations `ais tune` found
