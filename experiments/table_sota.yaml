@@ -58,18 +58,7 @@ experiment:
                  schedule.name=random, schedule.ratio=0.85, schedule.augmentation=0]
     condmdi: [model.encoder.name=identity, model.head.name=condmdi, schedule.name=random,
               schedule.ratio=0.9, schedule.augmentation=0]
-    # LaFAN1: subjects 1-4 to train, subject 5 to test, 65-frame windows, the benchmark's layout.
-    ais_bilstm@lafan1: [model.head.name=ais, "data.source=files",
-                        "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
-                        data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
-                        schedule.name=transition, schedule.transition.weighting=inverse,
-                  schedule.augmentation=0]
-    delta_interpolator@lafan1: [model.encoder.name=delta_interpolator, model.head.name=slerp_offset,
-                                model.head.mlp.depth=1, "data.source=files",
-                                "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
-                                data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
-                                schedule.name=transition, schedule.transition.weighting=inverse,
-                  schedule.augmentation=0]
+    # (The longest runs first, so that --jobs 2 ends with the short ones.)
     # On LaFAN1 CITL also gets the original's global-position loss (the FK loss; docs/baselines.md),
     # and at medium a token of width 128, as wide as LaFAN1's pose (D = 135; the original's 512 is
     # wider than its 154 input numbers per frame), not the quick sizes' 64 (docs/baselines.md);
@@ -81,6 +70,18 @@ experiment:
                   "data.source=files", "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                   data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
                   schedule.name=transition, schedule.transition.weighting=inverse,
+                  schedule.augmentation=0]
+    # LaFAN1: subjects 1-4 to train, subject 5 to test, 65-frame windows, the benchmark's layout.
+    ais_bilstm@lafan1: [model.head.name=ais, "data.source=files",
+                        "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
+                        data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
+                        schedule.name=transition, schedule.transition.weighting=inverse,
+                  schedule.augmentation=0]
+    delta_interpolator@lafan1: [model.encoder.name=delta_interpolator, model.head.name=slerp_offset,
+                                model.head.mlp.depth=1, "data.source=files",
+                                "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
+                                data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
+                                schedule.name=transition, schedule.transition.weighting=inverse,
                   schedule.augmentation=0]
   # Zero-V (hold the last keypose) on every set: a learned model must at least beat it (issue 19).
   baselines: [zero_velocity, slerp, spline]
