@@ -332,10 +332,9 @@ TEST_CASE("table_sota.yaml validates at both scales: four systems, three of them
     INFO(scale);
     const auto spec = train::read_experiment(path, {"scale=" + scale});
     REQUIRE(spec.runs.size() == 7);
-    std::map<std::string, std::string> schedule, source, encoder, weighting;
+    std::map<std::string, std::string> schedule, source, encoder;
     for (const auto& [variant, cfg] : spec.runs) {
       schedule[variant] = cfg.schedule.name;
-      weighting[variant] = cfg.schedule.transition.weighting;
       source[variant] = cfg.data.source;
       encoder[variant] = cfg.model.encoder.name;
     }
@@ -348,9 +347,8 @@ TEST_CASE("table_sota.yaml validates at both scales: four systems, three of them
     for (const std::string row : {"ais_bilstm", "delta_interpolator", "citl"}) {
       CHECK(source[row] == "generated");
       CHECK(source[row + "@lafan1"] == "files");
-      // One schedule for every LaFAN1 row: the benchmark's layout, P(n) ∝ 1/n.
-      CHECK(schedule[row + "@lafan1"] == "transition");
-      CHECK(weighting[row + "@lafan1"] == "inverse");
+      // One schedule for every LaFAN1 row: the paper's random keyposes.
+      CHECK(schedule[row + "@lafan1"] == "random");
       CHECK(encoder[row + "@lafan1"] == encoder[row]);
     }
     // Zero-V too: every learned model must beat holding the last keypose (issue 19).
