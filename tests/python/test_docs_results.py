@@ -33,6 +33,9 @@ def test_quoted_results_files_exist_and_carry_their_provenance():
         assert revision, f"{path}: no revision"
         assert not revision.group(1).endswith("-dirty"), f"{path}: written from a dirty tree"
         assert re.search(r"^- machine: ", text, re.M), f"{path}: no machine"
+        # A table collected from earlier runs names where they were trained: never a dirty tree.
+        runs = re.search(r"^- runs: (.*)$", text, re.M)
+        assert not (runs and "-dirty" in runs.group(1)), f"{path}: runs trained from a dirty tree"
 
 
 def test_docs_quote_results_files_verbatim():
