@@ -21,7 +21,7 @@ import sys
 import torch
 
 import aislib
-from script_provenance import provenance
+from script_provenance import write_markdown
 
 GAPS = [(2, 4), (5, 9), (10, 19), (20, 39), (40, 10**9)]
 
@@ -125,10 +125,7 @@ def main():
     text = markdown(rows)
     print(text)
     if args.markdown:
-        written_by = provenance("head_stats.py")  # before the file is truncated (a tracked file)
-        with open(args.markdown, "w") as f:
-            f.write("### head statistics\n\n<!-- written by scripts/head_stats.py: do not edit by hand -->\n"
-                    + written_by + "\n" + text)
+        write_markdown(args.markdown, "head_stats.py", text, heading="head statistics")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ import argparse
 import torch
 
 import aislib
-from script_provenance import provenance
+from script_provenance import write_markdown
 
 
 def interpolation_ceiling(gt, keys):
@@ -74,10 +74,7 @@ def main():
     text = "\n".join(lines) + "\n"
     print(text)
     if markdown:
-        written_by = provenance("interp_ceiling.py")  # before the file is truncated (a tracked file)
-        with open(markdown, "w") as f:
-            f.write("### interpolation ceiling\n\n<!-- written by scripts/interp_ceiling.py: do not edit by hand -->\n"
-                    + written_by + "\n" + text)
+        write_markdown(markdown, "interp_ceiling.py", text, heading="interpolation ceiling")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ import argparse
 import csv
 import pathlib
 
-from script_provenance import provenance
+from script_provenance import write_markdown
 
 GAPS = (5, 15, 30, 45)
 
@@ -80,7 +80,7 @@ def main():
             "(full test set).\n\n" + table(args.csv))
     print(text)
     if args.markdown:
-        pathlib.Path(args.markdown).write_text(provenance("lafan1_ratios.py") + "\n" + text)
+        write_markdown(args.markdown, "lafan1_ratios.py", text)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,6 @@ which tells aislib's model apart from its trainer.
         --markdown results/lafan1_reference-quick.md
 """
 import argparse
-import pathlib
 import statistics
 import sys
 import time
@@ -27,7 +26,7 @@ import time
 import torch
 
 import aislib
-from script_provenance import provenance
+from script_provenance import write_markdown
 
 CONTEXT = 10
 
@@ -201,7 +200,7 @@ def main():
             + table(rows, baselines))
     print(text)
     if args.markdown:
-        pathlib.Path(args.markdown).write_text(provenance("lafan1_reference.py") + "\n" + text)
+        write_markdown(args.markdown, "lafan1_reference.py", text)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ import pathlib
 import statistics
 
 import aislib
-from script_provenance import provenance
+from script_provenance import write_markdown
 
 
 def best_step(run):
@@ -61,7 +61,7 @@ def main():
     text = "\n".join(lines) + "\n"
     print(text)
     if args.markdown:
-        pathlib.Path(args.markdown).write_text(provenance("loao_folds.py") + "\n" + text)
+        write_markdown(args.markdown, "loao_folds.py", text)
 
 
 if __name__ == "__main__":

@@ -15,3 +15,14 @@ def provenance(script):
         rev += "-dirty"
     return (f"- written by: `scripts/{script} {' '.join(sys.argv[1:])}`\n- revision: {rev}\n"
             f"- machine: {os.cpu_count()} cores, host {platform.node()}\n")
+
+
+def write_markdown(path, script, text, heading=None):
+    """Writes `path`: an optional `### heading` with the do-not-edit marker, the provenance, a blank
+    line, then `text`. The revision is read before the file is opened: truncating a tracked file
+    first would make every rewrite record -dirty."""
+    written_by = provenance(script)
+    head = (f"### {heading}\n\n<!-- written by scripts/{script}: do not edit by hand -->\n"
+            if heading else "")
+    with open(path, "w") as f:
+        f.write(head + written_by + "\n" + text)

@@ -168,23 +168,28 @@ std::string describe_run_origins(const std::vector<RunOrigin>& runs) {
     out += fmt::format(": {} trained by this command, {} reused", n - reused, reused);
   }
   // Revisions in order of first appearance, with their run counts and training time.
-  std::vector<std::string> order;
-  std::map<std::string, std::pair<size_t, double>> by_revision;
-  std::map<std::string, bool> untimed;
+  struct Revision {
+    std::string name;
+    size_t runs = 0;
+    double seconds = 0;
+    bool untimed = false;  // some run has no recorded training time
+  };
+  std::vector<Revision> revisions;
   for (const auto& o : runs) {
-    if (!by_revision.count(o.revision)) order.push_back(o.revision);
-    auto& [count, seconds] = by_revision[o.revision];
-    ++count;
-    if (o.train_seconds >= 0) seconds += o.train_seconds;
-    if (o.train_seconds < 0) untimed[o.revision] = true;
+    auto it = std::find_if(revisions.begin(), revisions.end(),
+                           [&](const Revision& r) { return r.name == o.revision; });
+    if (it == revisions.end()) it = revisions.insert(revisions.end(), Revision{o.revision});
+    ++it->runs;
+    if (o.train_seconds < 0) it->untimed = true;
+    else it->seconds += o.train_seconds;
   }
   out += "; trained at ";
-  for (size_t i = 0; i < order.size(); ++i) {
-    const auto& [count, seconds] = by_revision.at(order[i]);
-    out += (i > 0 ? ", " : "") + short_revision(order[i]) +
-           fmt::format(" ({} run{}, ", count, count == 1 ? "" : "s") +
-           (untimed.count(order[i]) ? "training time not recorded for some"
-                                    : core::format_duration(seconds) + " of training") +
+  for (size_t i = 0; i < revisions.size(); ++i) {
+    const auto& r = revisions[i];
+    out += (i > 0 ? ", " : "") + short_revision(r.name) +
+           fmt::format(" ({} run{}, ", r.runs, r.runs == 1 ? "" : "s") +
+           (r.untimed ? "training time not recorded for some"
+                      : core::format_duration(r.seconds) + " of training") +
            ")";
   }
   return out;
