@@ -119,11 +119,19 @@ void register_schedule(CLI::App& app) {
          "paths", args->paths,
          "Clip files, folders or globs; a folder with synthetic.json is a generated dataset")
       ->required();
-  cmd->add_option("--schedule", args->schedule.name, "dba | random | uniform | lafan1 | production")
+  cmd->add_option("--schedule", args->schedule.name,
+                  fmt::format("{}", fmt::join(sch::schedule_names(), " | ")))
       ->capture_default_str();
   cmd->add_option("--augmentation", args->schedule.augmentation, "Augmentation level 0..3")
       ->capture_default_str();
-  cmd->add_option("--ratio", args->schedule.ratio, "random: masked-frame ratio r")
+  cmd->add_option("--ratio", args->schedule.ratio, "random, random_gap: masked-frame ratio r")
+      ->capture_default_str();
+  cmd->add_option("--gap-probability", args->schedule.random_gap.probability,
+                  "random_gap: share of sequences with one long gap")
+      ->capture_default_str();
+  cmd->add_option("--long-gap-min", args->schedule.random_gap.min_gap, "random_gap: shortest long gap")
+      ->capture_default_str();
+  cmd->add_option("--long-gap-max", args->schedule.random_gap.max_gap, "random_gap: longest long gap")
       ->capture_default_str();
   cmd->add_option("--interval", args->schedule.interval, "uniform: every k frames")
       ->capture_default_str();

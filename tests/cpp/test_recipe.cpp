@@ -15,6 +15,7 @@
 #include "aislib/rig/masking.h"
 #include "aislib/rig/mirror.h"
 #include "aislib/schedules/registry.h"
+#include "aislib/schedules/random_gap.h"
 #include "aislib/schedules/transition.h"
 #include "aislib/train/fk_loss.h"
 #include "aislib/train/pipeline.h"
@@ -142,6 +143,74 @@ TEST_CASE("inverse transition weighting draws gaps with P(n) proportional to 1/n
     INFO("gap " << n << ": " << seen[n] << " draws, expected " << expected);
     CHECK(std::abs(seen[n] - expected) < 4 * std::sqrt(expected));  // 4 sigma
   }
+}
+
+namespace {
+/// The longest run of missing frames between two consecutive keyposes.
+int64_t longest_gap(const std::vector<int64_t>& keys) {
+  int64_t longest = 0;
+  for (size_t i = 1; i < keys.size(); ++i) longest = std::max(longest, keys[i] - keys[i - 1] - 1);
+  return longest;
+}
+}  // namespace
+
+TEST_CASE("random_gap leaves one gap of exactly n missing frames among the random keys", "[recipe]") {
+  schedules::RandomGapOptions o;
+  o.probability = 1.0;
+  o.min_gap = 20;
+  o.max_gap = 20;
+  schedules::Rng rng(5);
+  for (int i = 0; i < 300; ++i) {
+    // r = 0: every frame is a key, so the only missing frames are the gap's.
+    const auto keys = schedules::random_gap_keys(65, 0.0, o, rng);
+    schedules::check_keys(keys, 65);
+    REQUIRE(keys.size() == 65 - 20);
+    CHECK(longest_gap(keys) == 20);
+  }
+  // A 12-frame sequence clips the gap to N - 2 = 10.
+  o.min_gap = 5;
+  o.max_gap = 45;
+  for (int i = 0; i < 100; ++i) CHECK(longest_gap(schedules::random_gap_keys(12, 0.5, o, rng)) <= 10);
+  CHECK_THROWS_WITH(schedules::random_gap_keys(2, 0.5, o, rng), Catch::Contains("at least 3 frames"));
+  o.probability = 1.5;
+  CHECK_THROWS_WITH(schedules::random_gap_keys(65, 0.5, o, rng), Catch::Contains("probability must be in [0, 1]"));
+}
+
+TEST_CASE("random_gap adds a long gap to the given share of sequences and keeps the masked ratio elsewhere",
+          "[recipe]") {
+  schedules::ScheduleOptions so;
+  so.name = "random_gap";
+  so.ratio = 0.8;
+  so.random_gap.probability = 0.3;
+  so.random_gap.min_gap = 30;
+  so.random_gap.max_gap = 45;
+  const auto schedule = schedules::make_schedule(so);
+  CHECK(schedule->name() == "random_gap");
+  CHECK_FALSE(schedule->truncates());
+  schedules::ScheduleInput in;
+  in.frames = 65;
+  schedules::Rng rng(17);
+  const int draws = 4000;
+  int with_gap = 0;
+  int64_t keys_without = 0;
+  int without = 0;
+  for (int i = 0; i < draws; ++i) {
+    const auto keys = schedule->select(in, rng);
+    schedules::check_keys(keys, 65);
+    const int64_t g = longest_gap(keys);
+    CHECK(g <= 45);
+    if (g >= 30) {
+      ++with_gap;
+    } else {
+      keys_without += static_cast<int64_t>(keys.size());
+      ++without;
+    }
+  }
+  // 13 i.i.d. keys in 65 frames leave a run of >= 30 in 0.36 % of the windows (simulated), so
+  // the share is 0.3 + 0.7 * 0.0036 ≈ 0.303; 4 sigma of a binomial over 4000 draws is 0.03.
+  CHECK(std::abs(with_gap / static_cast<double>(draws) - 0.303) < 0.03);
+  // Without the gap: round(0.2 * 65) = 13 keys, as `random`.
+  CHECK(keys_without == 13 * without);
 }
 
 TEST_CASE("training batches of the transition schedule end at the target keyframe", "[recipe]") {

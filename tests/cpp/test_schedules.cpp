@@ -333,11 +333,11 @@ TEST_CASE("production returns the clip's keys", "[schedules]") {
 
 TEST_CASE("Schedule registry: names, errors, augmentation wrapping", "[schedules]") {
   CHECK(schedule_names() ==
-        std::vector<std::string>{"dba", "lafan1", "production", "random", "transition", "uniform"});
+        std::vector<std::string>{"dba", "lafan1", "production", "random", "random_gap", "transition", "uniform"});
   ScheduleOptions o;
   o.name = "nope";
   CHECK_THROWS_WITH(make_schedule(o),
-                    "unknown schedule 'nope' (known: dba, lafan1, production, random, transition, uniform)");
+                    "unknown schedule 'nope' (known: dba, lafan1, production, random, random_gap, transition, uniform)");
   o.name = "transition";
   o.augmentation = 1;
   CHECK_THROWS_WITH(make_schedule(o), Catch::Contains("takes no augmentation"));

@@ -46,12 +46,12 @@ void ScheduleOptions::validate() const {
   }
   if (transition.context < 1)
     errors.push_back(fmt::format("transition.context must be >= 1 (got {})", transition.context));
-  if (transition.min_gap < 1)
-    errors.push_back(fmt::format("transition.min_gap must be >= 1 (got {})", transition.min_gap));
-  if (transition.max_gap < transition.min_gap) {
-    errors.push_back(fmt::format("transition.max_gap ({}) must be >= transition.min_gap ({})",
-                                 transition.max_gap, transition.min_gap));
+  check_gap_range("transition", transition.min_gap, transition.max_gap, transition.weighting, errors);
+  if (!(random_gap.probability >= 0 && random_gap.probability <= 1)) {
+    errors.push_back(
+        fmt::format("random_gap.probability must be in [0, 1] (got {})", random_gap.probability));
   }
+  check_gap_range("random_gap", random_gap.min_gap, random_gap.max_gap, random_gap.weighting, errors);
   if (!errors.empty()) {
     throw core::Error(core::ErrorClass::kConfig,
                       fmt::format("invalid schedule options: {}", fmt::join(errors, "; ")));
@@ -61,9 +61,11 @@ void ScheduleOptions::validate() const {
 std::string ScheduleOptions::to_string() const {
   return fmt::format(
       "name={} augmentation={} ratio={} interval={} lafan1_gap={} lafan1_context={} "
-      "transition=(context={} min_gap={} max_gap={} weighting={}) dba=({})",
+      "transition=(context={} min_gap={} max_gap={} weighting={}) "
+      "random_gap=(probability={} min_gap={} max_gap={} weighting={}) dba=({})",
       name, augmentation, ratio, interval, lafan1_gap, lafan1_context, transition.context,
-      transition.min_gap, transition.max_gap, transition.weighting, dba.to_string());
+      transition.min_gap, transition.max_gap, transition.weighting, random_gap.probability,
+      random_gap.min_gap, random_gap.max_gap, random_gap.weighting, dba.to_string());
 }
 
 ScheduleRegistry& ScheduleRegistry::instance() {
@@ -129,6 +131,11 @@ void register_builtin_schedules(ScheduleRegistry& registry) {
                [](const ScheduleOptions& o) { return std::make_shared<DbaSchedule>(o.dba); });
   registry.add("random", "K = round((1-r)N) keyposes at random frames (masked ratio r)",
                [](const ScheduleOptions& o) { return std::make_shared<RandomSchedule>(o.ratio); });
+  registry.add("random_gap",
+               "random keyposes (masked ratio r) and, in a share of the sequences, one long gap",
+               [](const ScheduleOptions& o) {
+                 return std::make_shared<RandomGapSchedule>(o.ratio, o.random_gap);
+               });
   registry.add("uniform", "a keypose every k frames", [](const ScheduleOptions& o) {
     return std::make_shared<UniformSchedule>(o.interval);
   });

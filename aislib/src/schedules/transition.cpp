@@ -12,17 +12,36 @@ namespace {
 void check(const TransitionOptions& o) {
   std::vector<std::string> errors;
   if (o.context < 1) errors.push_back(fmt::format("transition.context must be >= 1 (got {})", o.context));
-  if (o.min_gap < 1) errors.push_back(fmt::format("transition.min_gap must be >= 1 (got {})", o.min_gap));
-  if (o.max_gap < o.min_gap) {
-    errors.push_back(fmt::format("transition.max_gap ({}) must be >= min_gap ({})", o.max_gap, o.min_gap));
-  }
-  if (o.weighting != "uniform" && o.weighting != "inverse") {
-    errors.push_back(fmt::format("transition.weighting must be uniform or inverse (got '{}')", o.weighting));
-  }
+  check_gap_range("transition", o.min_gap, o.max_gap, o.weighting, errors);
   if (!errors.empty()) throw core::Error(core::ErrorClass::kConfig, fmt::format("{}", fmt::join(errors, "; ")));
 }
 
 }  // namespace
+
+void check_gap_range(const std::string& prefix, int64_t min_gap, int64_t max_gap, const std::string& weighting,
+                     std::vector<std::string>& errors) {
+  if (min_gap < 1) errors.push_back(fmt::format("{}.min_gap must be >= 1 (got {})", prefix, min_gap));
+  if (max_gap < min_gap) {
+    errors.push_back(fmt::format("{}.max_gap ({}) must be >= {}.min_gap ({})", prefix, max_gap, prefix, min_gap));
+  }
+  if (weighting != "uniform" && weighting != "inverse") {
+    errors.push_back(fmt::format("{}.weighting must be uniform or inverse (got '{}')", prefix, weighting));
+  }
+}
+
+int64_t sample_gap(int64_t lo, int64_t hi, const std::string& weighting, Rng& rng) {
+  if (weighting == "uniform") return uniform_int(rng, lo, hi);
+  // P(n) ∝ 1/n by inverting the cumulative sum.
+  double total = 0;
+  for (int64_t g = lo; g <= hi; ++g) total += 1.0 / static_cast<double>(g);
+  double u = uniform01(rng) * total;
+  int64_t n = lo;
+  for (; n < hi; ++n) {
+    u -= 1.0 / static_cast<double>(n);
+    if (u < 0) break;
+  }
+  return n;
+}
 
 std::vector<int64_t> transition_keys(int64_t num_frames, const TransitionOptions& o, Rng& rng) {
   check(o);
@@ -34,19 +53,7 @@ std::vector<int64_t> transition_keys(int64_t num_frames, const TransitionOptions
   }
   const int64_t hi = std::min(o.max_gap, num_frames - o.context - 1);
   const int64_t lo = std::min(o.min_gap, hi);
-  int64_t n = lo;
-  if (o.weighting == "uniform") {
-    n = uniform_int(rng, lo, hi);
-  } else {
-    // P(n) ∝ 1/n by inverting the cumulative sum.
-    double total = 0;
-    for (int64_t g = lo; g <= hi; ++g) total += 1.0 / static_cast<double>(g);
-    double u = uniform01(rng) * total;
-    for (n = lo; n < hi; ++n) {
-      u -= 1.0 / static_cast<double>(n);
-      if (u < 0) break;
-    }
-  }
+  const int64_t n = sample_gap(lo, hi, o.weighting, rng);
   std::vector<int64_t> keys;
   for (int64_t t = 0; t < o.context; ++t) keys.push_back(t);
   keys.push_back(o.context + n);

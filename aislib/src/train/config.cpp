@@ -172,6 +172,18 @@ schedules::ScheduleOptions read_schedule_options(Section s) {
     tr.report("max_gap", "must be >= min_gap (" + std::to_string(o.transition.min_gap) + "), got " + std::to_string(o.transition.max_gap));
   }
   tr.finish();
+  Section rg = s.section("random_gap");
+  o.random_gap.probability =
+      rg.number("probability", o.random_gap.probability, Bounds<double>::between(0.0, 1.0));
+  o.random_gap.min_gap = rg.integer("min_gap", o.random_gap.min_gap, Bounds<int64_t>::at_least(1));
+  o.random_gap.max_gap = rg.integer("max_gap", o.random_gap.max_gap, Bounds<int64_t>::at_least(1));
+  o.random_gap.weighting =
+      rg.choice("weighting", o.random_gap.weighting, {"uniform", "inverse"}, "weighting");
+  if (o.random_gap.max_gap < o.random_gap.min_gap) {
+    rg.report("max_gap", "must be >= min_gap (" + std::to_string(o.random_gap.min_gap) + "), got " +
+                             std::to_string(o.random_gap.max_gap));
+  }
+  rg.finish();
   Section d = s.section("dba");
   o.dba.sigma0 = d.number("sigma0", o.dba.sigma0, Bounds<double>{0.01, 1000.0, false});
   o.dba.num_scales = static_cast<int>(d.integer("num_scales", o.dba.num_scales, Bounds<int64_t>::between(1, 64)));
@@ -210,6 +222,11 @@ nlohmann::json schedule_to_json(const schedules::ScheduleOptions& o) {
             {"min_gap", o.transition.min_gap},
             {"max_gap", o.transition.max_gap},
             {"weighting", o.transition.weighting}}},
+          {"random_gap",
+           {{"probability", o.random_gap.probability},
+            {"min_gap", o.random_gap.min_gap},
+            {"max_gap", o.random_gap.max_gap},
+            {"weighting", o.random_gap.weighting}}},
           {"dba",
            {{"sigma0", o.dba.sigma0},
             {"num_scales", o.dba.num_scales},

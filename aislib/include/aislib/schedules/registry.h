@@ -9,6 +9,7 @@
 
 #include "aislib/schedules/augmentation.h"
 #include "aislib/schedules/dba.h"
+#include "aislib/schedules/random_gap.h"
 #include "aislib/schedules/schedule.h"
 #include "aislib/schedules/transition.h"
 
@@ -17,15 +18,16 @@ namespace aislib::schedules {
 /// Plain options of every built-in schedule; only the fields of the named schedule are used.
 /// (YAML maps onto these fields one to one.)
 struct ScheduleOptions {
-  std::string name = "dba";  ///< dba | random | uniform | lafan1 | transition | production
+  std::string name = "dba";  ///< dba | random | random_gap | uniform | lafan1 | transition | production
   DbaOptions dba;            ///< dba
   /// 0 = none; 1, 2, 3 = the paper's augmentation levels, applied on top of the named schedule.
   int augmentation = 0;
-  double ratio = 0.9;           ///< random: masked-frame ratio r in [0, 1)
+  double ratio = 0.9;           ///< random, random_gap: masked-frame ratio r in [0, 1)
   int64_t interval = 5;         ///< uniform: k >= 1
   int64_t lafan1_gap = -1;      ///< lafan1: transition length n (-1: fill the sequence)
   int64_t lafan1_context = 10;  ///< lafan1: past context frames C
   TransitionOptions transition;  ///< transition: context, sampled gap, target, no future
+  RandomGapOptions random_gap;   ///< random_gap: share, length and weighting of the long gap
 
   /// Throws core::Error (kConfig) listing every invalid field at once.
   void validate() const;
@@ -58,7 +60,7 @@ class ScheduleRegistry {
   std::vector<Entry> entries_;
 };
 
-/// Registers dba, random, uniform, lafan1 and production (called once by instance()).
+/// Registers dba, random, random_gap, uniform, lafan1, transition and production (called once by instance()).
 void register_builtin_schedules(ScheduleRegistry& registry);
 
 /// ScheduleRegistry::instance().create(options).

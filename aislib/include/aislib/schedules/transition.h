@@ -21,6 +21,15 @@ struct TransitionOptions {
   std::string weighting = "uniform";
 };
 
+/// Appends to `errors` what is wrong with a gap range: min_gap >= 1, max_gap >= min_gap, weighting
+/// "uniform" or "inverse" ("<prefix>.min_gap must be >= 1 (got 0)").
+void check_gap_range(const std::string& prefix, int64_t min_gap, int64_t max_gap, const std::string& weighting,
+                     std::vector<std::string>& errors);
+
+/// A gap length n in [lo, hi] (lo <= hi): every n equally likely for "uniform", P(n) ∝ 1/n for
+/// "inverse". Shared by `transition` and `random_gap`.
+int64_t sample_gap(int64_t lo, int64_t hi, const std::string& weighting, Rng& rng);
+
 /// Draws n and returns {0, ..., C-1, C+n}. Throws DataError when N < C + 2 (no room for a
 /// transition of one frame and its target).
 std::vector<int64_t> transition_keys(int64_t num_frames, const TransitionOptions& options, Rng& rng);
