@@ -1,5 +1,6 @@
 # The same protocol for AIS-BiLSTM (tune_sota.yaml tunes the baselines): 50 trials over its
-# optimiser and architecture parameters, on validation STL1, with its own schedule (DBA + aug. 2).
+# optimiser and architecture parameters, with its own schedule (DBA + aug. 2), on validation STL1
+# of the keyframe sets' keys, as the baselines (train.val_metric: keyframe_sets).
 #   ais tune experiments/tune_ais.yaml --trials 50 --jobs 2             # quick scale (default)
 # Then: ais run experiments/table_sota.yaml variants=tuned   (docs/tuning.md)
 defaults: table_sota.yaml
@@ -7,7 +8,7 @@ experiment:
   name: tune_ais
 tune:
   trials: 50
-  objective: {metric: stl1, direction: minimize}
+  objective: {metric: keyframe_sets, direction: minimize}
   sampler: {name: tpe, seed: 0, startup_trials: 10}
   pruner: {name: median, startup_trials: 5}
   space:

@@ -1,7 +1,10 @@
 # The paper's fair-tuning protocol for the state of the art: every SOTA baseline of table_sota
 # (Δ-Interpolator, CITL, CondMDI) tuned with Optuna, 50 trials per method, over its optimiser and
 # architecture parameters, on validation STL1 (validation clips of the training data, never the
-# test set). Each method keeps its own training schedule (table_sota.yaml).
+# test set). Each method keeps its own training schedule (table_sota.yaml), but every trial is
+# validated on the same keys, the keyframe sets' (Algo, Rand, Prod) on the validation windows
+# (train.val_metric: keyframe_sets): on its own schedule's keys, Δ-Interpolator was tuned for
+# gaps of 5 frames and lost on every set (docs/tuning.md).
 #   ais tune experiments/tune_sota.yaml --trials 50 --jobs 2            # quick scale (default)
 # Then the SOTA table with the tuned baselines (docs/tuning.md):
 #   ais run experiments/table_sota.yaml variants=tuned
@@ -10,7 +13,7 @@ experiment:
   name: tune_sota
 tune:
   trials: 50
-  objective: {metric: stl1, direction: minimize}
+  objective: {metric: keyframe_sets, direction: minimize}
   sampler: {name: tpe, seed: 0, startup_trials: 10}
   pruner: {name: median, startup_trials: 5}
   space:                                    # every method: its optimiser

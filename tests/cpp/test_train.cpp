@@ -239,6 +239,50 @@ TEST_CASE("train.val_at_start: the starting model is a candidate for the best ch
   fs::remove_all(dir);
 }
 
+TEST_CASE("train.val_metric keyframe_sets validates models of any training schedule on the same keys",
+          "[train]") {
+  std::vector<rig::Clip> clips;
+  for (int i = 0; i < 6; ++i) clips.push_back(prop_clip("clip" + std::to_string(i), 60, i, false));
+  auto data = train::prepare_data(std::move(clips), 0.0, "clip5", 0.2, 0, 32);
+  REQUIRE(!data.val.empty());
+  const auto dir = train_temp_dir("val_sets");
+  // The step-0 validation of the same starting model (same seed), trained on two schedules.
+  auto start_record = [&](const std::string& schedule, const std::string& metric) {
+    const std::string text =
+        "name: sets\n"
+        "data: {window: 32, eval_window: 32, eval_stride: 32}\n"
+        "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 8}}\n  head: {name: ais, mlp: {depth: 1}}\n"
+        "schedule: {name: " + schedule + ", interval: 3}\n"
+        "train: {steps: 2, batch_size: 4, val_every: 2, log_every: 2, threads: 1, workers: 1, val_at_start: true,\n"
+        "        val_metric: " + metric + "}\n";
+    const auto config = train::read_run_config(config::Document::from_string(text));
+    train::TrainerOptions options;
+    options.run_dir = dir + "/" + schedule + "_" + metric;
+    options.quiet = true;
+    REQUIRE(train::train(config, data, options).finished);
+    std::ifstream in(options.run_dir + "/metrics.jsonl");
+    for (std::string line; std::getline(in, line);) {
+      const auto r = nlohmann::json::parse(line);
+      if (r.contains("val_" + metric) && r["step"] == 0) return r;
+    }
+    FAIL("no step-0 validation in " << options.run_dir);
+    return nlohmann::json();
+  };
+  // stl1 validates on each schedule's own keys: a keypose every 3 frames is easier than r = 0.9.
+  const auto uniform_own = start_record("uniform", "stl1")["val_stl1"].get<double>();
+  const auto random_own = start_record("random", "stl1")["val_stl1"].get<double>();
+  CHECK(uniform_own != Approx(random_own).epsilon(1e-3));
+  const auto uniform_sets = start_record("uniform", "keyframe_sets");
+  const auto random_sets = start_record("random", "keyframe_sets");
+  CHECK(uniform_sets["val_keyframe_sets"].get<double>() == random_sets["val_keyframe_sets"].get<double>());
+  const double mean = (uniform_sets["val_algo"].get<double>() + uniform_sets["val_rand"].get<double>() +
+                       uniform_sets["val_prod"].get<double>()) / 3;
+  CHECK(uniform_sets["val_keyframe_sets"].get<double>() == Approx(mean).epsilon(1e-12));
+  // The sets differ from each other (their keys do).
+  CHECK(uniform_sets["val_algo"].get<double>() != uniform_sets["val_rand"].get<double>());
+  fs::remove_all(dir);
+}
+
 TEST_CASE("a config with three mistakes reports all three with paths and suggestions", "[train]") {
   const auto dir = train_temp_dir("cfg");
   const auto path = write(dir + "/bad.yaml",
@@ -280,7 +324,7 @@ TEST_CASE("train.loss_reduction is frames or sequences, and reaches the resolved
   fs::remove_all(dir);
 }
 
-TEST_CASE("train.val_metric is stl1 or lafan1_l2p, and logs name it", "[train]") {
+TEST_CASE("train.val_metric is stl1, keyframe_sets or lafan1_l2p, and logs name it", "[train]") {
   const auto dir = train_temp_dir("val_metric");
   const auto path = write(dir + "/run.yaml", "train: {val_metric: lafan1_l2p}\n");
   const auto c = train::load_run_config(path);

@@ -84,7 +84,8 @@ TrainConfig read_train(Section s) {
   c.loss_frames = s.choice("loss_frames", c.loss_frames, {"all", "non_keyposes"}, "loss frame set");
   c.loss_reduction = s.choice("loss_reduction", c.loss_reduction, {"frames", "sequences", "inverse_length"}, "loss reduction");
   c.fk_loss_weight = s.number("fk_loss_weight", c.fk_loss_weight, Bounds<double>::at_least(0.0));
-  c.val_metric = s.choice("val_metric", c.val_metric, {"stl1", "lafan1_l2p"}, "validation metric");
+  c.val_metric = s.choice("val_metric", c.val_metric, val_metric_names(),
+                           "validation metric");
   c.val_every = s.integer("val_every", c.val_every, Bounds<int64_t>::at_least(1));
   c.val_at_start = s.boolean("val_at_start", c.val_at_start);
   c.log_every = s.integer("log_every", c.log_every, Bounds<int64_t>::at_least(1));
@@ -150,6 +151,11 @@ YAML::Node load_with_defaults(const std::string& path, int depth) {
 }
 
 }  // namespace
+
+const std::vector<std::string>& val_metric_names() {
+  static const std::vector<std::string> names = {"stl1", "keyframe_sets", "lafan1_l2p"};
+  return names;
+}
 
 std::string val_metric_label(const std::string& val_metric) {
   return val_metric == "stl1" ? "STL1" : val_metric;

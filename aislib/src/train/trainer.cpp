@@ -26,6 +26,7 @@
 #include "aislib/eval/metrics.h"
 #include "aislib/models/builder.h"
 #include "aislib/models/checkpoint.h"
+#include "aislib/schedules/eval_sets.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/train/distributed.h"
 #include "aislib/train/fk_loss.h"
@@ -63,13 +64,10 @@ class SignalScope {
 
 std::string step_dir_name(int64_t step) { return fmt::format("checkpoints/step_{:08d}", step); }
 
-/// The validation set: windows of the validation clips with the training schedule's
-/// non-augmented keyposes (fixed seed), collated once.
-std::vector<Batch> validation_batches(const RunConfig& config, const PreparedData& data) {
-  auto options = config.schedule;
-  options.augmentation = 0;
-  auto schedule = schedules::make_schedule(options);
-  schedules::Rng rng(schedules::derive_seed(config.eval.seed, 7));
+/// Windows of the validation clips with one schedule's keyposes (fixed seed), collated once.
+std::vector<Batch> validation_batches(const RunConfig& config, const PreparedData& data,
+                                      const schedules::Schedule& schedule, uint64_t salt) {
+  schedules::Rng rng(schedules::derive_seed(config.eval.seed, salt));
   std::vector<Batch> out;
   std::vector<torch::Tensor> poses;
   std::vector<std::vector<int64_t>> keys;
@@ -87,13 +85,54 @@ std::vector<Batch> validation_batches(const RunConfig& config, const PreparedDat
       const int64_t len = std::min(L, n - s);
       if (len < 2) break;
       auto pose = window_pose(data, clip, s, len);
-      keys.push_back(window_keys(*schedule, c, s, pose, rng));
+      keys.push_back(window_keys(schedule, c, s, pose, rng));
       poses.push_back(pose);
       if (static_cast<int64_t>(poses.size()) == config.eval.batch_size) flush();
       if (len < L) break;
     }
   }
   flush();
+  return out;
+}
+
+/// One validation set: its name ("" for the training schedule's) and its batches.
+struct ValidationSet {
+  std::string name;
+  std::vector<Batch> batches;
+};
+
+/// What train.val_metric validates on. stl1: the training schedule's non-augmented keyposes.
+/// keyframe_sets: the test's keyframe sets (eval.sets among algo, rand, prod) on the validation
+/// windows, so that models trained on different schedules are validated (and tuned) on the same
+/// keys: DBA with the run's DBA options, random at eval.rand_ratio, the production keys (left out
+/// when a validation clip has none).
+std::vector<ValidationSet> validation_sets(const RunConfig& config, const PreparedData& data) {
+  std::vector<ValidationSet> out;
+  if (config.train.val_metric == "stl1") {
+    auto options = config.schedule;
+    options.augmentation = 0;
+    out.push_back({"", validation_batches(config, data, *schedules::make_schedule(options), 7)});
+    return out;
+  }
+  if (config.train.val_metric != "keyframe_sets") return out;
+  for (const auto& name : config.eval.sets) {
+    if (name == "lafan1") continue;
+    schedules::ScheduleOptions options;
+    options.dba = config.schedule.dba;
+    options.ratio = config.eval.rand_ratio;
+    const auto kind = schedules::parse_eval_set_kind(name);
+    options.name = kind == schedules::EvalSetKind::kAlgo ? "dba" : kind == schedules::EvalSetKind::kRand ? "random" : "production";
+    if (kind == schedules::EvalSetKind::kProd &&
+        std::any_of(data.val.begin(), data.val.end(), [&](int c) { return data.clips[c].production_keys.empty(); })) {
+      core::log_warn("train.val_metric keyframe_sets: some validation clips have no production keys, the prod set is left out");
+      continue;
+    }
+    out.push_back({name, validation_batches(config, data, *schedules::make_schedule(options), 7 + out.size())});
+  }
+  if (out.empty()) {
+    throw core::Error(core::ErrorClass::kConfig,
+                      "train.val_metric: keyframe_sets needs one of algo, rand, prod in eval.sets");
+  }
   return out;
 }
 
@@ -111,6 +150,18 @@ double validate(models::ModelImpl& model, const std::vector<Batch>& batches) {
   }
   model.train(was_training);
   return count ? total / static_cast<double>(count) : 0.0;
+}
+
+/// The mean of the sets' mean STL1 (each set weighs the same); with more than one set, `per_set`
+/// gets each one's as val_<set>.
+double validate_sets(models::ModelImpl& model, const std::vector<ValidationSet>& sets, nlohmann::json& per_set) {
+  double total = 0;
+  for (const auto& set : sets) {
+    const double v = validate(model, set.batches);
+    if (!set.name.empty()) per_set["val_" + set.name] = v;
+    total += v;
+  }
+  return sets.empty() ? 0.0 : total / static_cast<double>(sets.size());
 }
 
 /// Validation by the LaFAN1 protocol (train.val_metric = lafan1_l2p): statistics from the training
@@ -368,7 +419,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
     return result;
   }
   const auto val_lafan1 = lafan1_validation(config, data);
-  const auto val = val_lafan1 ? std::vector<Batch>{} : validation_batches(config, data);
+  const auto val = val_lafan1 ? std::vector<ValidationSet>{} : validation_sets(config, data);
   const auto fk = fk_term(config, data);
   auto schedule = schedules::make_schedule(config.schedule);
 
@@ -425,7 +476,9 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
   // One validation: the best checkpoint and early stopping. Returns true to stop early.
   auto validate_now = [&]() {
     nlohmann::json per_gap = nlohmann::json::object();
-    const double v = val_lafan1 ? validate_lafan1(*model, *val_lafan1, data, per_gap) : validate(*model, val);
+    // lafan1_l2p: each gap's L2P; keyframe_sets: each set's STL1.
+    const double v =
+        val_lafan1 ? validate_lafan1(*model, *val_lafan1, data, per_gap) : validate_sets(*model, val, per_gap);
     const bool improved = v < st.best_val;
     if (improved) {
       st.best_val = v;
@@ -434,7 +487,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
       ++st.bad_validations;
     }
     nlohmann::json rec = {{"step", st.step}, {"val_" + tc.val_metric, v}, {"best_val_" + tc.val_metric, st.best_val}};
-    rec.update(per_gap);  // lafan1_l2p: each gap's L2P too
+    rec.update(per_gap);
     if (writer) append_jsonl(metrics_path, rec);
     if (options.on_log && writer) options.on_log(rec);
     save("validation");

@@ -208,7 +208,8 @@ TuneSpec read_tune(const std::string& path, const std::vector<std::string>& over
   spec.seed = static_cast<uint64_t>(t.integer("seed", first_seed, Bounds<int64_t>::at_least(0)));
   auto objective = t.section("objective");
   spec.metric =
-      objective.choice("metric", spec.metric, {"stl1", "lafan1_l2p"}, "validation metric");
+      objective.choice("metric", spec.metric, val_metric_names(),
+                       "validation metric");
   spec.direction =
       objective.choice("direction", spec.direction, {"minimize", "maximize"}, "direction");
   objective.finish();

@@ -82,8 +82,11 @@ struct TrainConfig {
   /// 0 = off (the paper). Skeleton clips only.
   double fk_loss_weight = 0.0;
   /// What validation (best checkpoint, early stopping) measures: "stl1" on the validation windows
-  /// with the training schedule's keyposes, or "lafan1_l2p": the LaFAN1 protocol's L2P, averaged
-  /// over its gaps, on windows of the validation clips (held out of the training subjects).
+  /// with the training schedule's keyposes; "keyframe_sets": STL1 on the same windows with the
+  /// test's keyframe sets' keys (eval.sets among algo, rand, prod), the mean of the sets' means,
+  /// the same keys whatever the model's training schedule (what `ais tune` compares models on);
+  /// or "lafan1_l2p": the LaFAN1 protocol's L2P, averaged over its gaps, on windows of the
+  /// validation clips (held out of the training subjects).
   std::string val_metric = "stl1";
   int64_t val_every = 250;            ///< validate (and checkpoint) every this many steps
   /// Validate the starting model too (step 0), so that the best checkpoint is never worse on
@@ -127,6 +130,9 @@ RunConfig load_run_config(const std::string& path, const std::vector<std::string
 
 /// Every field, as JSON (the resolved config written into each run directory).
 nlohmann::json to_json(const RunConfig& config);
+
+/// The train.val_metric values: stl1, keyframe_sets, lafan1_l2p.
+const std::vector<std::string>& val_metric_names();
 
 /// A train.val_metric as logs and summaries name it: "STL1" for stl1, else the key itself.
 std::string val_metric_label(const std::string& val_metric);

@@ -46,7 +46,7 @@ struct TuneSpec {
   ExperimentSpec experiment;    ///< the experiment the block belongs to (its runs unused)
   int64_t trials = 50;          ///< per study
   uint64_t seed = 0;            ///< train.seed of every trial
-  std::string metric = "stl1";  ///< the trainer's validation metric: stl1 | lafan1_l2p
+  std::string metric = "stl1";  ///< the trainer's validation metric: stl1 | keyframe_sets | lafan1_l2p
   std::string direction = "minimize";
   std::string sampler = "tpe";  ///< tpe | random
   uint64_t sampler_seed = 0;
