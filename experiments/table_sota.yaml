@@ -56,7 +56,9 @@ experiment:
     # as the paper trains every model there. The benchmark's own layout (`transition`, gaps 5-45,
     # uniform or P(n) ∝ 1/n) was tried for all three rows and is worse overall: CITL then loses to
     # Zero-V at gap 5 instead of on NPSS at gaps 30/45, and AIS-BiLSTM falls behind SLERP
-    # (docs/baselines.md, results/table_sota-medium-lafan1_{uniform,inverse}_gaps.md).
+    # (docs/baselines.md, results/table_sota-medium-lafan1_{uniform,inverse}_gaps.md). So is
+    # `random_gap` for CITL (r = 0.8 and one gap of 15-45 in half the windows): it then loses
+    # NPSS at every gap (results/table_sota-medium-lafan1_random_gap.md).
     ais_bilstm@lafan1: [model.head.name=ais, "data.source=files",
                         "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                         data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
@@ -69,16 +71,12 @@ experiment:
     # On LaFAN1 CITL also gets the original's global-position loss (the FK loss; docs/baselines.md),
     # and at medium a token of width 128, as wide as LaFAN1's pose (D = 135; the original's 512 is
     # wider than its 154 input numbers per frame), not the quick sizes' 64 (docs/baselines.md).
-    # Its keys are r = 0.8 random keys plus, in half the windows, one gap of 15-45 frames
-    # (`random_gap`): on r = 0.8 alone its long-gap NPSS lost to Zero-V, and the original's own
-    # sampling (5-32 keys in 128 frames) leaves such gaps too (docs/baselines.md).
     citl@lafan1: [model.encoder.name=citl, model.head.name=direct, model.head.mlp.depth=1, model.recentre=true,
                   train.fk_loss_weight=0.1,
                   "medium:model.encoder.citl.width=128", "medium:model.encoder.citl.feedforward=256",
                   "data.source=files", "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                   data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
-                  schedule.name=random_gap, schedule.ratio=0.8, schedule.random_gap.probability=0.5,
-                  schedule.random_gap.min_gap=15, schedule.random_gap.max_gap=45, schedule.augmentation=0]
+                  schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
   # Zero-V (hold the last keypose) on every set: a learned model must at least beat it (issue 19).
   baselines: [zero_velocity, slerp, spline]
   # `variants=tuned`: the four keyframe-set rows with the configurations `ais tune` found

@@ -349,9 +349,8 @@ TEST_CASE("table_sota.yaml validates at both scales: four systems, three of them
     for (const std::string row : {"ais_bilstm", "delta_interpolator", "citl"}) {
       CHECK(source[row] == "generated");
       CHECK(source[row + "@lafan1"] == "files");
-      // The paper's random keyposes (r = 0.8) on every LaFAN1 row; CITL's get one long gap in
-      // half the windows (its long-gap NPSS lost to Zero-V on r = 0.8 alone, docs/baselines.md).
-      CHECK(schedule[row + "@lafan1"] == (row == "citl" ? "random_gap" : "random"));
+      // One schedule for every LaFAN1 row: the paper's random keyposes, r = 0.8.
+      CHECK(schedule[row + "@lafan1"] == "random");
       CHECK(ratio[row + "@lafan1"] == 0.8);
       CHECK(encoder[row + "@lafan1"] == encoder[row]);
     }
