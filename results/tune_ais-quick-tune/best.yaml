@@ -1,4 +1,4 @@
-# The best trial of each variant, written by: ais tune experiments/tune_ais.yaml --trials 50 --jobs 1
+# The best trial of each variant, written by: ais tune experiments/tune_ais.yaml --trials 50 --jobs 2
 # Reuse: ais run experiments/tune_ais.yaml results/tune_ais-quick-tune/best.yaml  (docs/tuning.md)
 experiment.name: tune_ais-tuned
 experiment.scale: quick
@@ -8,9 +8,9 @@ experiment.variants:
     - "model.head.name=ais"
     - "schedule.name=dba"
     - "schedule.augmentation=2"
-    - "train.val_metric=stl1"
-    - "train.optim.lr=0.004760742632425955"
-    - "train.optim.weight_decay=4.03597590997847e-06"
+    - "train.val_metric=keyframe_sets"
+    - "train.optim.lr=0.003718007228775779"
+    - "train.optim.weight_decay=1.6489087833382353e-05"
     - "model.encoder.bilstm.layers=1"
     - "model.encoder.bilstm.hidden=64"
     - "model.head.mlp.depth=3"
