@@ -129,9 +129,11 @@ void register_schedule(CLI::App& app) {
   cmd->add_option("--gap-probability", args->schedule.random_gap.probability,
                   "random_gap: share of sequences with one long gap")
       ->capture_default_str();
-  cmd->add_option("--long-gap-min", args->schedule.random_gap.min_gap, "random_gap: shortest long gap")
+  cmd->add_option("--long-gap-min", args->schedule.random_gap.min_gap,
+                  "random_gap: shortest long gap")
       ->capture_default_str();
-  cmd->add_option("--long-gap-max", args->schedule.random_gap.max_gap, "random_gap: longest long gap")
+  cmd->add_option("--long-gap-max", args->schedule.random_gap.max_gap,
+                  "random_gap: longest long gap")
       ->capture_default_str();
   cmd->add_option("--interval", args->schedule.interval, "uniform: every k frames")
       ->capture_default_str();

@@ -14,18 +14,22 @@ namespace {
 void check(const RandomGapOptions& o) {
   std::vector<std::string> errors;
   if (!(o.probability >= 0 && o.probability <= 1))
-    errors.push_back(fmt::format("random_gap.probability must be in [0, 1] (got {})", o.probability));
+    errors.push_back(
+        fmt::format("random_gap.probability must be in [0, 1] (got {})", o.probability));
   check_gap_range("random_gap", o.min_gap, o.max_gap, o.weighting, errors);
-  if (!errors.empty()) throw core::Error(core::ErrorClass::kConfig, fmt::format("{}", fmt::join(errors, "; ")));
+  if (!errors.empty())
+    throw core::Error(core::ErrorClass::kConfig, fmt::format("{}", fmt::join(errors, "; ")));
 }
 
 }  // namespace
 
-std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio, const RandomGapOptions& o, Rng& rng) {
+std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio, const RandomGapOptions& o,
+                                     Rng& rng) {
   check(o);
   if (num_frames < 3) {
     throw core::DataError(
-        fmt::format("random_gap schedule: a gap between two keyposes needs at least 3 frames, the sequence has {}",
+        fmt::format("random_gap schedule: a gap between two keyposes needs at least 3 frames, the "
+                    "sequence has {}",
                     num_frames));
   }
   std::vector<int64_t> keys = random_keys(num_frames, ratio, rng);
@@ -34,7 +38,8 @@ std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio, const Ran
   const int64_t n = sample_gap(std::min(o.min_gap, hi), hi, o.weighting, rng);
   const int64_t a = uniform_int(rng, 0, num_frames - 2 - n);
   const int64_t b = a + n + 1;
-  keys.erase(std::remove_if(keys.begin(), keys.end(), [&](int64_t k) { return k > a && k < b; }), keys.end());
+  keys.erase(std::remove_if(keys.begin(), keys.end(), [&](int64_t k) { return k > a && k < b; }),
+             keys.end());
   keys.push_back(a);
   keys.push_back(b);
   return finalize_keys(std::move(keys), num_frames);
@@ -44,13 +49,15 @@ RandomGapSchedule::RandomGapSchedule(double ratio, RandomGapOptions options)
     : ratio_(ratio), options_(std::move(options)) {
   check(options_);
   if (!(ratio >= 0 && ratio < 1)) {
-    throw core::Error(core::ErrorClass::kConfig, fmt::format("random_gap: ratio must be in [0, 1) (got {})", ratio));
+    throw core::Error(core::ErrorClass::kConfig,
+                      fmt::format("random_gap: ratio must be in [0, 1) (got {})", ratio));
   }
 }
 
 std::string RandomGapSchedule::describe() const {
-  return fmt::format("random_gap(ratio={}, probability={}, min_gap={}, max_gap={}, weighting={})", ratio_,
-                     options_.probability, options_.min_gap, options_.max_gap, options_.weighting);
+  return fmt::format("random_gap(ratio={}, probability={}, min_gap={}, max_gap={}, weighting={})",
+                     ratio_, options_.probability, options_.min_gap, options_.max_gap,
+                     options_.weighting);
 }
 
 std::vector<int64_t> RandomGapSchedule::select(const ScheduleInput& input, Rng& rng) const {

@@ -23,8 +23,8 @@ struct RandomGapOptions {
 /// random_keys(N, ratio); then, with the given probability, a gap length n is drawn and a start
 /// a uniformly in [0, N-2-n]: the keys inside (a, a+n+1) are removed and a, a+n+1 are added, so
 /// exactly n frames between two keyposes are missing there. Throws DataError when N < 3.
-std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio, const RandomGapOptions& options,
-                                     Rng& rng);
+std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio,
+                                     const RandomGapOptions& options, Rng& rng);
 
 class RandomGapSchedule : public Schedule {
  public:
