@@ -76,7 +76,9 @@ experiment:
                   "medium:model.encoder.citl.width=128", "medium:model.encoder.citl.feedforward=256",
                   "data.source=files", "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                   data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
-                  schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
+                  schedule.name=random_gap, schedule.ratio=0.8, schedule.random_gap.probability=0.5,
+                  schedule.random_gap.min_gap=5, schedule.random_gap.max_gap=45,
+                  schedule.random_gap.dense_context=true, schedule.augmentation=0]
   # Zero-V (hold the last keypose) on every set: a learned model must at least beat it (issue 19).
   baselines: [zero_velocity, slerp, spline]
   # `variants=tuned`: the four keyframe-set rows with the configurations `ais tune` found

@@ -167,6 +167,14 @@ TEST_CASE("random_gap leaves one gap of exactly n missing frames among the rando
     REQUIRE(keys.size() == 65 - 20);
     CHECK(longest_gap(keys) == 20);
   }
+  // dense_context: every frame outside the gap is a keypose, whatever the ratio.
+  o.dense_context = true;
+  for (int i = 0; i < 100; ++i) {
+    const auto keys = schedules::random_gap_keys(65, 0.8, o, rng);
+    REQUIRE(keys.size() == 65 - 20);
+    CHECK(longest_gap(keys) == 20);
+  }
+  o.dense_context = false;
   // A 12-frame sequence clips the gap to N - 2 = 10.
   o.min_gap = 5;
   o.max_gap = 45;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <numeric>
 
 #include "aislib/core/error.h"
 #include "aislib/schedules/random.h"
@@ -38,6 +39,10 @@ std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio, const Ran
   const int64_t n = sample_gap(std::min(o.min_gap, hi), hi, o.weighting, rng);
   const int64_t a = uniform_int(rng, 0, num_frames - 2 - n);
   const int64_t b = a + n + 1;
+  if (o.dense_context) {
+    keys.resize(num_frames);
+    std::iota(keys.begin(), keys.end(), 0);
+  }
   keys.erase(std::remove_if(keys.begin(), keys.end(), [&](int64_t k) { return k > a && k < b; }),
              keys.end());
   keys.push_back(a);
@@ -55,7 +60,8 @@ RandomGapSchedule::RandomGapSchedule(double ratio, RandomGapOptions options)
 }
 
 std::string RandomGapSchedule::describe() const {
-  return fmt::format("random_gap(ratio={}, probability={}, min_gap={}, max_gap={}, weighting={})",
+  return fmt::format(
+      "random_gap(ratio={}, probability={}, min_gap={}, max_gap={}, weighting={}, dense_context={})",
                      ratio_, options_.probability, options_.min_gap, options_.max_gap,
                      options_.weighting);
 }

@@ -62,10 +62,11 @@ std::string ScheduleOptions::to_string() const {
   return fmt::format(
       "name={} augmentation={} ratio={} interval={} lafan1_gap={} lafan1_context={} "
       "transition=(context={} min_gap={} max_gap={} weighting={}) "
-      "random_gap=(probability={} min_gap={} max_gap={} weighting={}) dba=({})",
+      "random_gap=(probability={} min_gap={} max_gap={} weighting={} dense_context={}) dba=({})",
       name, augmentation, ratio, interval, lafan1_gap, lafan1_context, transition.context,
       transition.min_gap, transition.max_gap, transition.weighting, random_gap.probability,
-      random_gap.min_gap, random_gap.max_gap, random_gap.weighting, dba.to_string());
+      random_gap.min_gap, random_gap.max_gap, random_gap.weighting, random_gap.dense_context,
+      dba.to_string());
 }
 
 ScheduleRegistry& ScheduleRegistry::instance() {

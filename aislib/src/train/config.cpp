@@ -185,6 +185,7 @@ schedules::ScheduleOptions read_schedule_options(Section s) {
   o.random_gap.max_gap = rg.integer("max_gap", o.random_gap.max_gap, Bounds<int64_t>::at_least(1));
   o.random_gap.weighting =
       rg.choice("weighting", o.random_gap.weighting, {"uniform", "inverse"}, "weighting");
+  o.random_gap.dense_context = rg.boolean("dense_context", o.random_gap.dense_context);
   if (o.random_gap.max_gap < o.random_gap.min_gap) {
     rg.report("max_gap", "must be >= min_gap (" + std::to_string(o.random_gap.min_gap) + "), got " +
                              std::to_string(o.random_gap.max_gap));
@@ -232,7 +233,8 @@ nlohmann::json schedule_to_json(const schedules::ScheduleOptions& o) {
            {{"probability", o.random_gap.probability},
             {"min_gap", o.random_gap.min_gap},
             {"max_gap", o.random_gap.max_gap},
-            {"weighting", o.random_gap.weighting}}},
+            {"weighting", o.random_gap.weighting},
+            {"dense_context", o.random_gap.dense_context}}},
           {"dba",
            {{"sigma0", o.dba.sigma0},
             {"num_scales", o.dba.num_scales},

@@ -18,11 +18,14 @@ struct RandomGapOptions {
   int64_t min_gap = 5;                ///< shortest long gap n (missing frames)
   int64_t max_gap = 45;               ///< longest n (clipped to N - 2 on shorter sequences)
   std::string weighting = "uniform";  ///< "uniform" or "inverse" (P(n) ∝ 1/n), as `transition`
+  /// A window with the gap keeps every other frame as a keypose (dense context and future, as
+  /// the LaFAN1 queries), not the random keys.
+  bool dense_context = false;
 };
 
 /// random_keys(N, ratio); then, with the given probability, a gap length n is drawn and a start
 /// a uniformly in [0, N-2-n]: the keys inside (a, a+n+1) are removed and a, a+n+1 are added, so
-/// exactly n frames between two keyposes are missing there. Throws DataError when N < 3.
+/// exactly n frames between two keyposes are missing there (with dense_context, only those n). Throws DataError when N < 3.
 std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio,
                                      const RandomGapOptions& options, Rng& rng);
 
