@@ -57,8 +57,9 @@ experiment:
     # uniform or P(n) ∝ 1/n) was tried for all three rows and is worse overall: CITL then loses to
     # Zero-V at gap 5 instead of on NPSS at gaps 30/45, and AIS-BiLSTM falls behind SLERP
     # (docs/baselines.md, results/table_sota-medium-lafan1_{uniform,inverse}_gaps.md). So is
-    # `random_gap` for CITL (r = 0.8 and one gap of 15-45 in half the windows): it then loses
-    # NPSS at every gap (results/table_sota-medium-lafan1_random_gap.md).
+    # `random_gap` for CITL (r = 0.8, and in half the windows one gap, with random or dense
+    # context): it still loses NPSS to Zero-V at gaps 30 and 45, and now at gap 5 too
+    # (results/table_sota-medium-lafan1_random_gap{,_dense}.md).
     ais_bilstm@lafan1: [model.head.name=ais, "data.source=files",
                         "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                         data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
@@ -76,9 +77,7 @@ experiment:
                   "medium:model.encoder.citl.width=128", "medium:model.encoder.citl.feedforward=256",
                   "data.source=files", "data.paths=[../../shared/data/lafan1]", data.test_pattern=subject5,
                   data.window=65, data.eval_window=65, data.eval_stride=40, "eval.sets=[lafan1]",
-                  schedule.name=random_gap, schedule.ratio=0.8, schedule.random_gap.probability=0.5,
-                  schedule.random_gap.min_gap=5, schedule.random_gap.max_gap=45,
-                  schedule.random_gap.dense_context=true, schedule.augmentation=0]
+                  schedule.name=random, schedule.ratio=0.8, schedule.augmentation=0]
   # Zero-V (hold the last keypose) on every set: a learned model must at least beat it (issue 19).
   baselines: [zero_velocity, slerp, spline]
   # `variants=tuned`: the four keyframe-set rows with the configurations `ais tune` found
