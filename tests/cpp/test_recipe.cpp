@@ -194,7 +194,11 @@ TEST_CASE("random_gap adds a long gap to the given share of sequences and keeps 
   so.random_gap.max_gap = 45;
   const auto schedule = schedules::make_schedule(so);
   CHECK(schedule->name() == "random_gap");
+  CHECK(schedule->describe() ==
+        "random_gap(ratio=0.8, probability=0.3, min_gap=30, max_gap=45, weighting=uniform, dense_context=false)");
   CHECK_FALSE(schedule->truncates());
+  CHECK_THAT(so.to_string(), Catch::Contains("random_gap=(probability=0.3 min_gap=30 max_gap=45 weighting=uniform "
+                                             "dense_context=false)"));
   schedules::ScheduleInput in;
   in.frames = 65;
   schedules::Rng rng(17);

@@ -62,8 +62,8 @@ RandomGapSchedule::RandomGapSchedule(double ratio, RandomGapOptions options)
 std::string RandomGapSchedule::describe() const {
   return fmt::format(
       "random_gap(ratio={}, probability={}, min_gap={}, max_gap={}, weighting={}, dense_context={})",
-                     ratio_, options_.probability, options_.min_gap, options_.max_gap,
-                     options_.weighting);
+      ratio_, options_.probability, options_.min_gap, options_.max_gap, options_.weighting,
+      options_.dense_context);
 }
 
 std::vector<int64_t> RandomGapSchedule::select(const ScheduleInput& input, Rng& rng) const {
