@@ -107,7 +107,7 @@ def finalize_keys(keys: List[int], num_frames: int) -> List[int]:
 
 def get(name: str, level: int = ..., **kwargs) -> aislib.schedules.Schedule:
     """
-    A schedule by name (dba | random | uniform | lafan1 | production), through the same registry and YAML keys as the CLI. level 1-3: the paper's augmentation on top (level=0: none). Keyword options as in the `schedule` YAML section: ratio, interval, lafan1_gap, lafan1_context, dba={sigma0, num_scales, min_scales, rest_threshold, track_radius, min_gap}. aislib.ConfigError on a bad name or value.
+    A schedule by name (dba | random | random_gap | uniform | lafan1 | transition | production), through the same registry and YAML keys as the CLI. level 1-3: the paper's augmentation on top (level=0: none). Keyword options as in the `schedule` YAML section: ratio, interval, lafan1_gap, lafan1_context, transition={context, min_gap, max_gap, weighting}, random_gap={probability, min_gap, max_gap, weighting}, dba={sigma0, num_scales, min_scales, rest_threshold, track_radius, min_gap}. aislib.ConfigError on a bad name or value.
     """
     ...
 
