@@ -121,6 +121,12 @@ def test_schedules_by_name():
     assert aislib.schedules.lafan1_keys(20, 5) == list(range(10)) + list(range(15, 20))
     with pytest.raises(aislib.ConfigError, match="ratio"):
         aislib.schedules.get("random", ratio=1.5)
+    # random_gap with its nested options: r = 0 keys everything but the one gap of 30.
+    gap = aislib.schedules.get("random_gap", ratio=0.0, random_gap={"probability": 1.0, "min_gap": 30, "max_gap": 30})
+    keys = gap.select(frames=65, rng=3)
+    assert len(keys) == 35 and max(b - a - 1 for a, b in zip(keys, keys[1:])) == 30
+    with pytest.raises(aislib.ConfigError, match="random_gap.max_gap"):
+        aislib.schedules.get("random_gap", random_gap={"min_gap": 10, "max_gap": 5})
     with pytest.raises(ValueError, match="give pose"):
         dba.select()
 
