@@ -152,8 +152,8 @@ double validate(models::ModelImpl& model, const std::vector<Batch>& batches) {
   return count ? total / static_cast<double>(count) : 0.0;
 }
 
-/// The mean of the sets' mean STL1 (each set weighs the same); with more than one set, `per_set`
-/// gets each one's as val_<set>.
+/// The mean of the sets' mean STL1 (each set weighs the same); `per_set` gets each named set's as
+/// val_<set> (keyframe_sets; the training schedule's set has no name).
 double validate_sets(models::ModelImpl& model, const std::vector<ValidationSet>& sets, nlohmann::json& per_set) {
   double total = 0;
   for (const auto& set : sets) {
