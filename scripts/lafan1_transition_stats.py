@@ -7,6 +7,10 @@ transitions, per seed, as mean ± std over the seeds.
 - **Motion.** Over each transition's frames (normalised pose space): the summed variance of every
   pose number (the motion's power, linear trend included), and the mean |prediction − the straight
   line between the two keyposes that bound the transition|.
+- **The truth's DC share.** NPSS compares the normalised power spectra (real part of the FFT,
+  squared, DC included) of the global quaternions over the transition frames, each feature
+  weighted by the truth's total power. The share of that weighted power at DC is the share a
+  frozen pose (all its power at DC) gets right.
 
     scripts/lafan1_transition_stats.py --runs runs/table_sota/medium --variants citl@lafan1 \\
         ais_bilstm@lafan1 delta_interpolator@lafan1 --out results/table_sota-medium-lafan1_transitions.md
@@ -64,6 +68,29 @@ def motion(inner, rows):
     return predict
 
 
+def quat_mul(a, b):
+    """Hamilton product of (w, x, y, z) quaternions [..., 4]."""
+    aw, ax, ay, az = a.unbind(-1)
+    bw, bx, by, bz = b.unbind(-1)
+    return torch.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                        aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], -1)
+
+
+def global_quats(local, parents):
+    """[..., J, 4] local joint rotations -> global ones along the parent chain (parents[j] < j)."""
+    out = [None] * len(parents)
+    for j, p in enumerate(parents):
+        out[j] = local[..., j, :] if p < 0 else quat_mul(out[p], local[..., j, :])
+    return torch.stack(out, -2)
+
+
+def dc_share(x):
+    """x [B, T, D]: the share at DC of the power (real part of the FFT, squared, over T), summed
+    over features weighted by their total power as NPSS weights them, then over the batch."""
+    power = torch.fft.fft(x.double(), dim=1).real.square()  # [B, T, D]
+    return (power[:, 0].sum() / power.sum()).item()
+
+
 def mean_std(values, digits):
     if len(values) == 1:
         return f"{values[0]:.{digits}f}"
@@ -103,6 +130,9 @@ def main():
             smooth_rows.append(f"| {variant} | {w if w > 1 else 'none'} | " + " | ".join(cells) + " |")
         cells = [mean_std(stats[g]["power"], 2) for g in GAPS] + [mean_std(stats[g]["line"], 3) for g in GAPS]
         motion_rows.append(f"| {variant} | {len(ckpts)} | " + " | ".join(cells) + " |")
+    truth = global_quats(bench.test_local_quats, list(bench.parents))  # [W, T, J, 4]
+    context = 10
+    shares = [dc_share(truth[:, context:context + g].flatten(2)) for g in GAPS]
     gaps = " | ".join(f"L2P {g}" for g in GAPS) + " | " + " | ".join(f"NPSS {g}" for g in GAPS)
     text = (f"Checkpoints: `{args.runs}/VARIANT/seed*/best.ckpt`; 376 subject-5 windows per gap.\n\n"
             "#### Transition frames smoothed by a centred moving average (keyposes kept)\n\n"
@@ -112,7 +142,12 @@ def main():
             "the mean |prediction − the straight line between the two bounding keyposes|.\n\n"
             "| Model | seeds | " + " | ".join(f"power {g}" for g in GAPS) + " | "
             + " | ".join(f"off the line {g}" for g in GAPS) + " |\n|---|---|" + "---|" * (2 * len(GAPS)) + "\n"
-            + "\n".join(motion_rows) + "\n")
+            + "\n".join(motion_rows) + "\n\n"
+            "#### The truth's power at DC (what a frozen pose gets right on NPSS)\n\n"
+            "The global quaternions of the transition frames (after the 10 context frames), real part of the "
+            "FFT squared, each feature weighted by its total power as NPSS weights it.\n\n"
+            "| | " + " | ".join(f"gap {g}" for g in GAPS) + " |\n|---|" + "---|" * len(GAPS) + "\n"
+            "| share of the power at DC | " + " | ".join(f"{100 * x:.2f} %" for x in shares) + " |\n")
     write_markdown(args.out, "lafan1_transition_stats.py", text, heading="LaFAN1 transitions: smoothing and motion")
     print(f"written: {args.out}")
 
