@@ -58,19 +58,25 @@ uint64_t fnv1a(const std::string& s) {
 }
 }  // namespace
 
+SchedulePtr eval_set_schedule(EvalSetKind kind, const EvalSetOptions& options) {
+  switch (kind) {
+    case EvalSetKind::kAlgo:
+      return std::make_shared<DbaSchedule>(options.dba);
+    case EvalSetKind::kRand:
+      return std::make_shared<RandomSchedule>(options.ratio);
+    case EvalSetKind::kProd:
+      break;
+  }
+  return std::make_shared<ProductionSchedule>();
+}
+
 EvalSet make_eval_set(EvalSetKind kind, const std::vector<rig::Clip>& clips,
                       const std::vector<int>& held_out, const rig::Normalizer* normalizer,
                       const EvalSetOptions& options) {
   EvalSet set;
   set.kind = kind;
   set.clips = held_out;
-  const DbaSchedule dba(options.dba);
-  const RandomSchedule random(options.ratio);
-  const ProductionSchedule production;
-  const Schedule* schedule =
-      kind == EvalSetKind::kAlgo
-          ? static_cast<const Schedule*>(&dba)
-          : (kind == EvalSetKind::kRand ? static_cast<const Schedule*>(&random) : &production);
+  const SchedulePtr schedule = eval_set_schedule(kind, options);
   set.schedule = schedule->describe();
   for (int index : held_out) {
     if (index < 0 || index >= static_cast<int>(clips.size())) {

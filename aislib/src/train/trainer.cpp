@@ -117,17 +117,16 @@ std::vector<ValidationSet> validation_sets(const RunConfig& config, const Prepar
   if (config.train.val_metric != "keyframe_sets") return out;
   for (const auto& name : config.eval.sets) {
     if (name == "lafan1") continue;
-    schedules::ScheduleOptions options;
+    schedules::EvalSetOptions options;
     options.dba = config.schedule.dba;
     options.ratio = config.eval.rand_ratio;
     const auto kind = schedules::parse_eval_set_kind(name);
-    options.name = kind == schedules::EvalSetKind::kAlgo ? "dba" : kind == schedules::EvalSetKind::kRand ? "random" : "production";
     if (kind == schedules::EvalSetKind::kProd &&
         std::any_of(data.val.begin(), data.val.end(), [&](int c) { return data.clips[c].production_keys.empty(); })) {
       core::log_warn("train.val_metric keyframe_sets: some validation clips have no production keys, the prod set is left out");
       continue;
     }
-    out.push_back({name, validation_batches(config, data, *schedules::make_schedule(options), 7 + out.size())});
+    out.push_back({name, validation_batches(config, data, *schedules::eval_set_schedule(kind, options), 7 + out.size())});
   }
   if (out.empty()) {
     throw core::Error(core::ErrorClass::kConfig,

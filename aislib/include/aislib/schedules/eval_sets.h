@@ -38,6 +38,10 @@ struct EvalSet {
   std::vector<std::vector<int64_t>> keys;  ///< per entry of `clips`
 };
 
+/// A keyframe set's schedule: DBA with options.dba (Algo), random at options.ratio (Rand), the
+/// production keys (Prod). Shared by make_eval_set and the trainer's keyframe_sets validation.
+SchedulePtr eval_set_schedule(EvalSetKind kind, const EvalSetOptions& options = {});
+
 /// The keyposes of every held-out clip under the set's schedule. Deterministic: the same clips
 /// and options give the same set whatever the order of `held_out`. Prod throws DataError naming
 /// the first clip without production keys.
