@@ -115,12 +115,15 @@ def main():
         stats = {g: {"power": [], "line": []} for g in GAPS}
         for ckpt in ckpts:
             inner = aislib.eval.Predictor(ckpt)
+            rows = []
             for w in args.widths:
-                for r in aislib.eval.evaluate_lafan1(bench, smoothed(inner, w)):
+                # The unsmoothed pass also records the motion (motion() returns the output as is).
+                predict = motion(inner, rows) if w <= 1 else smoothed(inner, w)
+                for r in aislib.eval.evaluate_lafan1(bench, predict):
                     scores[w][r["gap"]]["l2p"].append(r["l2p"])
                     scores[w][r["gap"]]["npss"].append(r["npss"])
-            rows = []
-            aislib.eval.evaluate_lafan1(bench, motion(inner, rows))
+            if not rows:  # no unsmoothed width asked for
+                aislib.eval.evaluate_lafan1(bench, motion(inner, rows))
             for g in GAPS:
                 sel = [x for x in rows if x[0] == g]
                 stats[g]["power"].append(sum(x[1] for x in sel) / len(sel))

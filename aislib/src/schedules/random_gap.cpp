@@ -14,15 +14,19 @@ namespace {
 
 void check(const RandomGapOptions& o) {
   std::vector<std::string> errors;
-  if (!(o.probability >= 0 && o.probability <= 1))
-    errors.push_back(
-        fmt::format("random_gap.probability must be in [0, 1] (got {})", o.probability));
-  check_gap_range("random_gap", o.min_gap, o.max_gap, o.weighting, errors);
+  check_random_gap_options(o, errors);
   if (!errors.empty())
     throw core::Error(core::ErrorClass::kConfig, fmt::format("{}", fmt::join(errors, "; ")));
 }
 
 }  // namespace
+
+void check_random_gap_options(const RandomGapOptions& o, std::vector<std::string>& errors) {
+  if (!(o.probability >= 0 && o.probability <= 1))
+    errors.push_back(
+        fmt::format("random_gap.probability must be in [0, 1] (got {})", o.probability));
+  check_gap_range("random_gap", o.min_gap, o.max_gap, o.weighting, errors);
+}
 
 std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio, const RandomGapOptions& o,
                                      Rng& rng) {
@@ -33,6 +37,8 @@ std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio, const Ran
                     "sequence has {}",
                     num_frames));
   }
+  // Drawn even when dense_context discards them: the same seed then gives the same gaps with
+  // and without it.
   std::vector<int64_t> keys = random_keys(num_frames, ratio, rng);
   if (!bernoulli(rng, o.probability)) return keys;
   const int64_t hi = std::min(o.max_gap, num_frames - 2);

@@ -47,11 +47,7 @@ void ScheduleOptions::validate() const {
   if (transition.context < 1)
     errors.push_back(fmt::format("transition.context must be >= 1 (got {})", transition.context));
   check_gap_range("transition", transition.min_gap, transition.max_gap, transition.weighting, errors);
-  if (!(random_gap.probability >= 0 && random_gap.probability <= 1)) {
-    errors.push_back(
-        fmt::format("random_gap.probability must be in [0, 1] (got {})", random_gap.probability));
-  }
-  check_gap_range("random_gap", random_gap.min_gap, random_gap.max_gap, random_gap.weighting, errors);
+  check_random_gap_options(random_gap, errors);
   if (!errors.empty()) {
     throw core::Error(core::ErrorClass::kConfig,
                       fmt::format("invalid schedule options: {}", fmt::join(errors, "; ")));

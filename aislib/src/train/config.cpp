@@ -161,6 +161,18 @@ std::string val_metric_label(const std::string& val_metric) {
   return val_metric == "stl1" ? "STL1" : val_metric;
 }
 
+namespace {
+/// min_gap, max_gap and weighting of a schedule's gap (transition, random_gap), in place.
+void read_gap_range(Section& s, int64_t& min_gap, int64_t& max_gap, std::string& weighting) {
+  min_gap = s.integer("min_gap", min_gap, Bounds<int64_t>::at_least(1));
+  max_gap = s.integer("max_gap", max_gap, Bounds<int64_t>::at_least(1));
+  weighting = s.choice("weighting", weighting, {"uniform", "inverse"}, "weighting");
+  if (max_gap < min_gap) {
+    s.report("max_gap", "must be >= min_gap (" + std::to_string(min_gap) + "), got " + std::to_string(max_gap));
+  }
+}
+}  // namespace
+
 schedules::ScheduleOptions read_schedule_options(Section s) {
   schedules::ScheduleOptions o;
   o.name = s.choice("name", o.name, schedules::schedule_names(), "schedule");
@@ -171,25 +183,13 @@ schedules::ScheduleOptions read_schedule_options(Section s) {
   o.lafan1_context = s.integer("lafan1_context", o.lafan1_context, Bounds<int64_t>::at_least(1));
   Section tr = s.section("transition");
   o.transition.context = tr.integer("context", o.transition.context, Bounds<int64_t>::at_least(1));
-  o.transition.min_gap = tr.integer("min_gap", o.transition.min_gap, Bounds<int64_t>::at_least(1));
-  o.transition.max_gap = tr.integer("max_gap", o.transition.max_gap, Bounds<int64_t>::at_least(1));
-  o.transition.weighting = tr.choice("weighting", o.transition.weighting, {"uniform", "inverse"}, "weighting");
-  if (o.transition.max_gap < o.transition.min_gap) {
-    tr.report("max_gap", "must be >= min_gap (" + std::to_string(o.transition.min_gap) + "), got " + std::to_string(o.transition.max_gap));
-  }
+  read_gap_range(tr, o.transition.min_gap, o.transition.max_gap, o.transition.weighting);
   tr.finish();
   Section rg = s.section("random_gap");
   o.random_gap.probability =
       rg.number("probability", o.random_gap.probability, Bounds<double>::between(0.0, 1.0));
-  o.random_gap.min_gap = rg.integer("min_gap", o.random_gap.min_gap, Bounds<int64_t>::at_least(1));
-  o.random_gap.max_gap = rg.integer("max_gap", o.random_gap.max_gap, Bounds<int64_t>::at_least(1));
-  o.random_gap.weighting =
-      rg.choice("weighting", o.random_gap.weighting, {"uniform", "inverse"}, "weighting");
+  read_gap_range(rg, o.random_gap.min_gap, o.random_gap.max_gap, o.random_gap.weighting);
   o.random_gap.dense_context = rg.boolean("dense_context", o.random_gap.dense_context);
-  if (o.random_gap.max_gap < o.random_gap.min_gap) {
-    rg.report("max_gap", "must be >= min_gap (" + std::to_string(o.random_gap.min_gap) + "), got " +
-                             std::to_string(o.random_gap.max_gap));
-  }
   rg.finish();
   Section d = s.section("dba");
   o.dba.sigma0 = d.number("sigma0", o.dba.sigma0, Bounds<double>{0.01, 1000.0, false});

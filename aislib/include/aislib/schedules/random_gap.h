@@ -23,6 +23,10 @@ struct RandomGapOptions {
   bool dense_context = false;
 };
 
+/// Appends to `errors` what is wrong with the options ("random_gap.probability must be in
+/// [0, 1] (got 2)", and the gap range's problems). Shared by the schedule and ScheduleOptions.
+void check_random_gap_options(const RandomGapOptions& options, std::vector<std::string>& errors);
+
 /// random_keys(N, ratio); then, with the given probability, a gap length n is drawn and a start
 /// a uniformly in [0, N-2-n]: the keys inside (a, a+n+1) are removed and a, a+n+1 are added, so
 /// exactly n frames between two keyposes are missing there (with dense_context, only those n). Throws DataError when N < 3.
