@@ -26,4 +26,5 @@ PYBIND11_MODULE(_aislib, m) {
   b::register_eval(m);
   b::register_train(m);
   b::register_infer(m);
+  b::register_zoo(m);
 }

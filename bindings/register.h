@@ -17,5 +17,6 @@ void register_models(pybind11::module_& m);     // aislib.models
 void register_eval(pybind11::module_& m);       // aislib.eval
 void register_train(pybind11::module_& m);      // aislib.train
 void register_infer(pybind11::module_& m);      // aislib.infer (the add-ons' in-betweening API)
+void register_zoo(pybind11::module_& m);        // aislib.zoo (trained models by name)
 
 }  // namespace aislib::bindings

@@ -8,6 +8,7 @@
 #include "aislib/models/checkpoint.h"
 #include "aislib/models/registry.h"
 #include "aislib/train/config.h"
+#include "aislib/zoo/zoo.h"
 #include "common.h"
 #include "py_model.h"
 #include "register.h"
@@ -26,6 +27,7 @@ py::object as_parameter(const at::Tensor& t) {
 namespace {
 
 namespace models = aislib::models;
+namespace zoo = aislib::zoo;
 
 /// The `model` section of a document (or the whole document when it has no `model` key).
 config::ModelConfig read_model(const config::Document& doc) {
@@ -279,13 +281,13 @@ void register_models(py::module_& root) {
         models::Checkpoint ck;
         {
           py::gil_scoped_release release;
-          ck = models::load_checkpoint(path);
+          ck = models::load_checkpoint(zoo::resolve(path));
         }
         return from_checkpoint(std::move(ck));
       },
       py::arg("path"),
-      "The model of a checkpoint file (the CLI's format), in eval mode, with its rig, "
-      "normaliser and metadata.");
+      "The model of a checkpoint file (the CLI's format) or of zoo:NAME (verified against the "
+      "zoo's sha256), in eval mode, with its rig, normaliser and metadata.");
   m.def(
       "save_checkpoint",
       [](const std::string& path, PyModel& model, std::optional<rig::Normalizer> normalizer,

@@ -24,7 +24,9 @@
 #include "aislib/eval/evaluator.h"
 #include "aislib/eval/lafan1.h"
 #include "aislib/rig/clip.h"
+#include "aislib/models/checkpoint.h"
 #include "aislib/schedules/eval_sets.h"
+#include "aislib/zoo/zoo.h"
 #include "commands.h"
 
 namespace ais {
@@ -40,6 +42,7 @@ struct EvalArgs {
   std::string model;
   std::vector<std::string> sets;
   std::vector<std::string> data;
+  std::string normalizer;  ///< score in this checkpoint's normalised space (baselines)
   double test_fraction = 0.05;
   uint64_t seed = 0;
   double ratio = 0.9;
@@ -128,10 +131,29 @@ RigData prepare_rig_data(const EvalArgs& args, const eval::EvalSubject& subject)
                                   " rig: " + mismatch);
   }
   out.root = out.clips.front().root_controller;
-  const auto split = data::split_by_fraction(out.clips, args.test_fraction, args.seed);
+  // --test-fraction 1: every clip is held out (a model scored on another dataset of its rig).
+  data::Split split;
+  if (args.test_fraction >= 1) {
+    for (int i = 0; i < static_cast<int>(out.clips.size()); ++i) {
+      split.test.push_back(i);
+      split.train.push_back(i);  // only a baseline's statistics come from them then
+    }
+  } else {
+    split = data::split_by_fraction(out.clips, args.test_fraction, args.seed);
+  }
   out.held_out = split.test;
   if (out.held_out.empty()) throw aislib::core::DataError("the held-out split is empty");
-  if (subject.normalizer) {
+  if (!args.normalizer.empty()) {
+    auto ck = aislib::models::load_checkpoint(aislib::zoo::resolve(args.normalizer));
+    if (!ck.normalizer)
+      throw aislib::core::DataError("--normalizer " + args.normalizer +
+                                    ": the checkpoint has no normalisation statistics");
+    if (!(ck.schema == out.schema))
+      throw aislib::core::DataError("--normalizer " + args.normalizer +
+                                    ": another rig than the data's: " +
+                                    ck.schema.difference(out.schema));
+    out.normalizer = *ck.normalizer;
+  } else if (subject.normalizer) {
     out.normalizer = *subject.normalizer;
   } else {
     std::vector<torch::Tensor> train;
@@ -376,7 +398,7 @@ void register_eval(CLI::App& app) {
       "Score a model or a baseline: STL1/NPSS on algo|rand|prod sets, L2P/L2Q/NPSS on LaFAN1");
   auto args = std::make_shared<EvalArgs>();
   cmd->add_option("--model", args->model,
-                  "baseline:NAME (zero_velocity, step, linear, slerp, spline, spline_clamped, spline_incoming, spline_blender)")
+                  "a checkpoint, zoo:NAME, or baseline:NAME (zero_velocity, step, linear, slerp, spline, spline_clamped, spline_incoming, spline_blender)")
       ->required();
   cmd->add_option("--set", args->sets, "algo, rand, prod and/or lafan1 (repeat or comma-separate)")
       ->required()
@@ -385,8 +407,12 @@ void register_eval(CLI::App& app) {
                   "Clip files/folders/globs for algo|rand|prod; the LaFAN1 folder for lafan1 "
                   "(default ../shared/data/lafan1)");
   cmd->add_option("--test-fraction", args->test_fraction,
-                  "Held-out fraction of the clips (by clip)")
+                  "Held-out fraction of the clips (by clip); 1: every clip")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  cmd->add_option("--normalizer", args->normalizer,
+                  "Score in this checkpoint's (or zoo:NAME's) normalised space instead of "
+                  "statistics fitted on the non-held-out clips: a baseline beside a model");
   cmd->add_option("--seed", args->seed, "Seed of the held-out split")->capture_default_str();
   cmd->add_option("--rand-seed", args->rand_seed, "Seed of the rand set's keyposes")
       ->capture_default_str();

@@ -1,9 +1,11 @@
 #include "infer_input.h"
 
+#include "aislib/zoo/zoo.h"
+
 namespace ais {
 
 void add_infer_input_options(CLI::App* cmd, InferInputArgs& args) {
-  cmd->add_option("--model", args.model, "checkpoint (best.ckpt of a run)")->required();
+  cmd->add_option("--model", args.model, "checkpoint (best.ckpt of a run) or zoo:NAME")->required();
   cmd->add_option("--input", args.input,
                   "a .bvh, a .keys.json, or a generated dataset folder (synthetic.json)")
       ->required();
@@ -20,8 +22,10 @@ void add_infer_input_options(CLI::App* cmd, InferInputArgs& args) {
 }
 
 aislib::infer::Inbetweener load_model(const InferInputArgs& args) {
-  aislib::infer::Inbetweener model(args.model);
-  model.set_window(args.window >= 0 ? args.window : aislib::infer::run_training_window(args.model));
+  // zoo:NAME -> its verified file, once; the window comes from the run config stored beside it.
+  const auto path = aislib::zoo::resolve(args.model);
+  aislib::infer::Inbetweener model(path);
+  model.set_window(args.window >= 0 ? args.window : aislib::infer::run_training_window(path));
   return model;
 }
 

@@ -8,6 +8,10 @@ never changed; earlier in-betweens (BREAKDOWN keys) are replaced on every run, s
 and running again is the retake loop. Keys-only mode writes keys only where the model's beta
 says synthesis dominates, as Bezier breakdown keys.
 
+The model is a checkpoint file or a model of aislib's zoo: the panel lists the zoo models whose
+rig fits the active armature (every controller of the model is one of its bones), and a chosen
+one is loaded as "zoo:NAME", verified against the zoo's sha256.
+
 aislib's Python module must be importable: set the add-on preference / scene property
 "aislib build" to the build/python folder (or put it on PYTHONPATH). Blender 3.4 as packaged by
 Debian runs the system Python 3.11, which has Debian's torch.
@@ -41,11 +45,48 @@ def _import_infer(build_python=""):
 
 def _model(checkpoint, build_python=""):
     infer = _import_infer(build_python)
+    if checkpoint.startswith("zoo:"):
+        import aislib
+        entry = aislib.zoo.find(checkpoint[len("zoo:"):])
+        key, mtime = checkpoint, (entry["path"], entry["sha256"])
+        if key not in _models or _models[key][0] != mtime:
+            _models[key] = (mtime, aislib.zoo.load(checkpoint))  # verifies the sha256
+        return _models[key][1]
     key = os.path.abspath(checkpoint)
     mtime = os.path.getmtime(key)
     if key not in _models or _models[key][0] != mtime:
         _models[key] = (mtime, infer.Inbetweener(key))
     return _models[key][1]
+
+
+def zoo_models_for(obj, build_python=""):
+    """The zoo models (aislib.zoo dicts) that can run on the armature `obj`: every controller of
+    the model but the armature object's is one of its bones."""
+    _import_infer(build_python)
+    import aislib
+    return aislib.zoo.matching([b.name for b in obj.data.bones])
+
+
+def _zoo_items(scene, context):
+    items = [("", "(checkpoint file)", "use the Checkpoint path below")]
+    obj = context.active_object if context else None
+    if obj is None or obj.type != "ARMATURE":
+        return items
+    try:
+        models = zoo_models_for(obj, bpy.path.abspath(scene.aislib_build_python))
+    except Exception:  # aislib not importable yet: the checkpoint path still works
+        return items
+    for m in models:
+        items.append((m["name"], m["name"], m["description"]))
+    _zoo_items.cache = items  # Blender needs the strings to outlive the call
+    return items
+
+
+def selected_checkpoint(scene):
+    """The model the operator runs: "zoo:NAME" when a zoo model is chosen, else the path."""
+    if scene.aislib_zoo_model:
+        return "zoo:" + scene.aislib_zoo_model
+    return bpy.path.abspath(scene.aislib_checkpoint) if scene.aislib_checkpoint else ""
 
 
 def _is_keypose(point):
@@ -167,14 +208,14 @@ class AISLIB_OT_inbetween(bpy.types.Operator):
 
     def execute(self, context):
         scene = context.scene
-        if not scene.aislib_checkpoint:
-            self.report({"ERROR"}, "set the aislib checkpoint first")
+        checkpoint = selected_checkpoint(scene)
+        if not checkpoint:
+            self.report({"ERROR"}, "choose a zoo model or set the aislib checkpoint first")
             return {"CANCELLED"}
         fps = scene.render.fps / scene.render.fps_base
         try:
             obj = context.active_object
-            summary = inbetween_action(obj.animation_data.action,
-                                       bpy.path.abspath(scene.aislib_checkpoint), fps,
+            summary = inbetween_action(obj.animation_data.action, checkpoint, fps,
                                        keys_only=self.keys_only, beta_threshold=self.beta_threshold,
                                        locality=self.locality,
                                        build_python=bpy.path.abspath(scene.aislib_build_python), obj=obj)
@@ -195,6 +236,7 @@ class AISLIB_PT_panel(bpy.types.Panel):
 
     def draw(self, context):
         layout = self.layout
+        layout.prop(context.scene, "aislib_zoo_model")
         layout.prop(context.scene, "aislib_checkpoint")
         layout.prop(context.scene, "aislib_build_python")
         row = layout.row()
@@ -209,6 +251,9 @@ _classes = (AISLIB_OT_inbetween, AISLIB_PT_panel)
 
 def register():
     bpy.types.Scene.aislib_checkpoint = bpy.props.StringProperty(name="Checkpoint", subtype="FILE_PATH")
+    bpy.types.Scene.aislib_zoo_model = bpy.props.EnumProperty(
+        name="Zoo model", items=_zoo_items,
+        description="a model of aislib's zoo whose rig fits the active armature")
     bpy.types.Scene.aislib_build_python = bpy.props.StringProperty(
         name="aislib build", subtype="DIR_PATH", description="the build/python folder of aislib")
     for c in _classes:
@@ -219,6 +264,7 @@ def unregister():
     for c in reversed(_classes):
         bpy.utils.unregister_class(c)
     del bpy.types.Scene.aislib_checkpoint
+    del bpy.types.Scene.aislib_zoo_model
     del bpy.types.Scene.aislib_build_python
 
 

@@ -11,6 +11,8 @@ torch tensors pass in and out without copies). Areas are submodules, as in the C
     aislib.models     build_model, Model.forward (p_pred, alpha, beta, ...), checkpoints
     aislib.eval       STL1, NPSS, L2P, L2Q, baselines, the evaluator, LaFAN1
     aislib.train      run configs, batches, the loss, the trainer, the experiment runner
+    aislib.infer      in-betweening with a trained checkpoint (the add-ons' API)
+    aislib.zoo        trained models by name: aislib.zoo.list(), aislib.zoo.load("quaternius_male")
     aislib.nn         aislib.nn.Module: a torch.nn.Module around a Model
 
 See docs/python.md.
@@ -33,7 +35,7 @@ from ._aislib import (CheckpointError, ConfigError, DataError, Error, IoError,  
                       ParseError, UsageError, log_level, set_log_level)
 
 # The compiled submodules, importable as aislib.<area> (import aislib.schedules works too).
-_AREAS = ("geometry", "io", "rig", "data", "schedules", "models", "eval", "train", "infer")
+_AREAS = ("geometry", "io", "rig", "data", "schedules", "models", "eval", "train", "infer", "zoo")
 for _name in _AREAS:
     _module = getattr(_aislib, _name)
     _module.__name__ = f"aislib.{_name}"

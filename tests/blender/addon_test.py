@@ -13,25 +13,18 @@ here = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(here, "..", "..", "integrations", "blender"))
 import aislib_inbetween  # noqa: E402
 
+sys.path.insert(0, here)
+from blender_support import activate, snapshot  # noqa: E402
+
 argv = sys.argv[sys.argv.index("--") + 1:]
 checkpoint, build_python, out_path, action_name = argv[:4]
-
-
-def snapshot(action):
-    return {f"{fc.data_path}[{fc.array_index}]": [[p.co[0], p.co[1], p.type] for p in fc.keyframe_points]
-            for fc in action.fcurves}
 
 
 report = {}
 try:
     aislib_inbetween.register()
-    arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
-    action = bpy.data.actions[action_name]
-    arm.animation_data.action = action
-    bpy.context.view_layer.objects.active = arm
-    scene = bpy.context.scene
+    arm, action, scene = activate(action_name, build_python)
     scene.aislib_checkpoint = checkpoint
-    scene.aislib_build_python = build_python
     report["frame_range"] = list(action.frame_range)
     report["before"] = snapshot(action)
     report["bl_options"] = sorted(aislib_inbetween.AISLIB_OT_inbetween.bl_options)
@@ -40,14 +33,9 @@ try:
     # Undo needs a window, which `blender -b` has not (ed.undo's poll fails): the operator's UNDO
     # flag is checked instead, and the file is reloaded for the keys-only run.
     bpy.ops.wm.revert_mainfile()
-    action = bpy.data.actions[action_name]
-    report["reverted"] = snapshot(action)
-    arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
-    arm.animation_data.action = action
-    bpy.context.view_layer.objects.active = arm
-    scene = bpy.context.scene
+    report["reverted"] = snapshot(bpy.data.actions[action_name])
+    arm, action, scene = activate(action_name, build_python)
     scene.aislib_checkpoint = checkpoint
-    scene.aislib_build_python = build_python
     report["keys_only_result"] = list(bpy.ops.aislib.inbetween(keys_only=True))
     report["keys_only"] = snapshot(bpy.data.actions[action_name])
     # The frames where the model's beta says synthesis dominates, straight from the module.

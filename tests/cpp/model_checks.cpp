@@ -13,6 +13,17 @@ namespace {
 bool finite(const torch::Tensor& t) { return torch::isfinite(t).all().item<bool>(); }
 }  // namespace
 
+config::ModelConfig tiny_model_config() {
+  config::ModelConfig c;
+  c.encoder.name = "bilstm";
+  c.encoder.bilstm.hidden = 8;
+  c.encoder.bilstm.layers = 1;
+  c.head.name = "ais";
+  c.head.mlp.depth = 2;
+  c.head.mlp.width = 16;
+  return c;
+}
+
 void check_model_contract(const config::ModelConfig& config, const rig::RigSchema& schema,
                           const rig::MaskedBatch& batch, const std::string& tag) {
   const int64_t b = batch.s0.size(0), n = batch.s0.size(1), d = schema.pose_dim();

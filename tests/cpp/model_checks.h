@@ -10,6 +10,10 @@
 
 namespace aislib::testing {
 
+/// A tiny AIS-BiLSTM for tests that need some checkpoint: one Bi-LSTM layer of 8 per direction,
+/// MLPs of depth 2 and width 16.
+config::ModelConfig tiny_model_config();
+
 /// Builds the model twice from `config` (seed 3) and checks on `batch`: p_pred [B, N, D] and
 /// finite, diagnostics of the same shape and finite, a gradient on every parameter, the same
 /// seed giving the same prediction, and save -> load predicting identically. `tag` names the

@@ -14,6 +14,7 @@
 #include "aislib/io/maya_anim.h"
 #include "aislib/models/builder.h"
 #include "aislib/rig/curve_paths.h"
+#include "model_checks.h"
 #include "support.h"
 #include "support_curves.h"
 
@@ -22,21 +23,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-config::ModelConfig tiny_model_config() {
-  config::ModelConfig c;
-  c.encoder.name = "bilstm";
-  c.encoder.bilstm.hidden = 8;
-  c.encoder.bilstm.layers = 1;
-  c.head.name = "ais";
-  c.head.mlp.depth = 2;
-  c.head.mlp.width = 16;
-  return c;
-}
-
 /// An untrained tiny checkpoint on the clip's rig, with statistics fitted on the clip.
 std::string tiny_checkpoint(const rig::Clip& clip, const std::string& name) {
   torch::manual_seed(7);
-  const auto config = tiny_model_config();
+  const auto config = testing::tiny_model_config();
   auto model = models::build_model(config, clip.schema);
   auto norm = rig::Normalizer::fit(
       {rig::make_root_relative(clip.pose, clip.schema, clip.root_controller)}, clip.schema);
@@ -180,7 +170,10 @@ TEST_CASE("a rig that does not match the checkpoint is named", "[infer]") {
   auto other = rig::clip_from_bvh(renamed, "renamed.bvh");
   CHECK_THROWS_WITH(model.infer(other, {0, 19}),
                     "the rig does not match the checkpoint's schema: missing controllers: " +
-                        bvh.joints[3].name + "; extra controllers: Tail");
+                        bvh.joints[3].name +
+                        "; extra controllers: Tail (the input has 22 controllers, the checkpoint "
+                        "22; the first that differs: 'Tail', the input's controller 3, which the "
+                        "checkpoint's rig lacks)");
 }
 
 TEST_CASE("curves: discrete attributes are held, keys-only follows beta, files read back",

@@ -160,3 +160,25 @@ def test_addon_applies_object_curves_to_the_armature_object():
     xs = [f["object"]["location"][0] for f in frames]
     assert max(xs) - min(xs) > 0.5
     assert "the armature object (ZXY)" in r["zxy"]
+
+
+def test_addon_lists_and_runs_the_zoo_model_of_the_armatures_rig():
+    """No training and no checkpoint path: the panel offers the zoo models that fit Male_Casual's
+    armature, and the chosen one writes exactly what aislib.zoo.load(...) predicts."""
+    out = os.path.join(WORK, "addon_zoo.json")
+    blend = data("quaternius", "Male_Casual", "Male_Casual.blend")
+    script = os.path.join(ROOT, "tests", "blender", "zoo_test.py")
+    r = run_blender([blend, "--python", script, "--", BUILD_PYTHON, out, "Man_Walk", "quaternius_male"], out)
+    assert {"quaternius_male", "quaternius_female"} <= set(r["fitting"])
+    assert "synthetic_studio" not in r["fitting"]  # another rig
+    assert set(r["fitting"]) <= set(r["panel_items"])
+    assert r["checkpoint"] == "zoo:quaternius_male"
+    assert r["result"] == ["FINISHED"]
+    for path, keys in r["before"].items():
+        written = {int(round(k[0])): k for k in r["dense"][path]}
+        expected = {int(round(f)): v for f, v in r["expected"][path]}
+        assert set(expected) <= set(written), path
+        for frame, value in expected.items():
+            assert written[frame][1] == pytest.approx(value, abs=1e-5), (path, frame)
+        for frame, value, kind in keys:  # the animator's keys are kept, value and type
+            assert written[int(round(frame))][1] == value and written[int(round(frame))][2] == kind, path

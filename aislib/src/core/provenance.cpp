@@ -26,8 +26,10 @@ std::string first_line_of(const std::string& command) {
 
 }  // namespace
 
+std::string source_root() { return AISLIB_SOURCE_ROOT; }
+
 std::string git_revision() {
-  const std::string git = std::string("git -C '") + AISLIB_SOURCE_ROOT + "' ";
+  const std::string git = "git -C '" + source_root() + "' ";
   std::string rev = first_line_of(git + "rev-parse HEAD 2>/dev/null");
   if (rev.empty()) return "unknown";
   if (!first_line_of(git + "status --porcelain -uno 2>/dev/null").empty()) rev += "-dirty";

@@ -14,6 +14,7 @@
 #include "aislib/eval/metrics.h"
 #include "aislib/models/checkpoint.h"
 #include "aislib/rig/masking.h"
+#include "aislib/zoo/zoo.h"
 
 namespace aislib::eval {
 namespace {
@@ -147,9 +148,11 @@ EvalSubject make_subject(const std::string& spec) {
     subject.predictor = make_baseline(subject.baseline);
     return subject;
   }
-  auto checkpoint = std::make_shared<models::Checkpoint>(models::load_checkpoint(spec));
+  // zoo:NAME is verified against the zoo index's sha256 before it is loaded.
+  const auto path = zoo::resolve(spec);
+  auto checkpoint = std::make_shared<models::Checkpoint>(models::load_checkpoint(path));
   checkpoint->model->eval();
-  subject.label = std::filesystem::path(spec).filename().string();
+  subject.label = zoo::zoo_name(spec) ? spec : std::filesystem::path(spec).filename().string();
   subject.schema = checkpoint->schema;
   subject.normalizer = checkpoint->normalizer;
   subject.predictor = [checkpoint, spec](const rig::MaskedBatch& batch, const rig::RigSchema&) {

@@ -14,6 +14,7 @@
 #include "aislib/core/files.h"
 #include "aislib/models/model.h"
 #include "aislib/rig/masking.h"
+#include "aislib/zoo/zoo.h"
 
 namespace aislib::infer {
 
@@ -76,10 +77,39 @@ std::vector<int64_t> read_key_file(const std::string& path) {
   return parse_numbers(body, path);
 }
 
+std::string rig_counts(const rig::RigSchema& input, const rig::RigSchema& model) {
+  const auto& a = input.controllers();
+  const auto& b = model.controllers();
+  std::string first;
+  // A controller one rig lacks says most; then one the other lacks; then order or attributes.
+  for (size_t i = 0; i < a.size() && first.empty(); ++i) {
+    if (model.find_controller(a[i].name) < 0)
+      first = "'" + a[i].name + "', the input's controller " + std::to_string(i) +
+              ", which the checkpoint's rig lacks";
+  }
+  for (size_t i = 0; i < b.size() && first.empty(); ++i) {
+    if (input.find_controller(b[i].name) < 0)
+      first = "'" + b[i].name + "', the checkpoint's controller " + std::to_string(i) +
+              ", which the input lacks";
+  }
+  for (size_t i = 0; i < std::min(a.size(), b.size()) && first.empty(); ++i) {
+    if (a[i].name != b[i].name) {
+      first = "'" + a[i].name + "' at position " + std::to_string(i) + ", where the checkpoint has '" +
+              b[i].name + "'";
+    } else if (!rig::RigSchema({a[i]}).difference(rig::RigSchema({b[i]})).empty()) {
+      first = "'" + a[i].name + "', whose attributes differ";
+    }
+  }
+  return "the input has " + std::to_string(a.size()) + " controllers, the checkpoint " +
+         std::to_string(b.size()) + (first.empty() ? "" : "; the first that differs: " + first);
+}
+
 void check_rig(const rig::RigSchema& clip_schema, const rig::RigSchema& model_schema) {
   const auto diff = clip_schema.difference(model_schema);
-  if (!diff.empty())
-    throw core::DataError("the rig does not match the checkpoint's schema: " + diff);
+  if (!diff.empty()) {
+    throw core::DataError("the rig does not match the checkpoint's schema: " + diff + " (" +
+                          rig_counts(clip_schema, model_schema) + ")");
+  }
 }
 
 std::vector<std::pair<int64_t, int64_t>> retake_segments(const std::vector<int64_t>& new_keys,
@@ -107,23 +137,19 @@ std::vector<std::pair<int64_t, int64_t>> retake_segments(const std::vector<int64
 }
 
 int64_t run_training_window(const std::string& checkpoint_path) {
-  auto dir = std::filesystem::absolute(checkpoint_path).parent_path();
-  for (int up = 0; up < 3 && !dir.empty(); ++up, dir = dir.parent_path()) {
-    const auto cfg = dir / "config.json";
-    if (!std::filesystem::is_regular_file(cfg)) continue;
-    try {
-      const auto j = nlohmann::json::parse(core::read_text_file(cfg.string()));
-      if (j.contains("data") && j["data"].contains("window"))
-        return j["data"]["window"].get<int64_t>();
-    } catch (const std::exception&) {
-      return 0;  // not a run's config
-    }
+  const auto run = zoo::run_folder(checkpoint_path);
+  if (!run) return 0;
+  try {
+    const auto j = nlohmann::json::parse(core::read_text_file(*run + "/config.json"));
+    if (j.contains("data") && j["data"].contains("window")) return j["data"]["window"].get<int64_t>();
+  } catch (const std::exception&) {
+    // not a run's config
   }
   return 0;
 }
 
 Inbetweener::Inbetweener(const std::string& checkpoint_path)
-    : Inbetweener(models::load_checkpoint(checkpoint_path)) {}
+    : Inbetweener(models::load_checkpoint(zoo::resolve(checkpoint_path))) {}
 
 Inbetweener::Inbetweener(models::Checkpoint checkpoint) : checkpoint_(std::move(checkpoint)) {
   checkpoint_.model->eval();

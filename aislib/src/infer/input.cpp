@@ -45,7 +45,7 @@ rig::Clip curves_on_rig(const io::CurveClip& curves, const rig::RigSchema& schem
     if (!extra.empty()) msg += "extra controllers: " + join(extra);
     if (!missing.empty())
       msg += std::string(extra.empty() ? "" : "; ") + "missing controllers: " + join(missing);
-    throw core::DataError(msg);
+    throw core::DataError(msg + " (" + rig_counts(own, schema) + ")");
   }
   return rig::clip_from_curves(curves, &schema);
 }

@@ -7,6 +7,9 @@
 
 namespace aislib::core {
 
+/// The source tree aislib was built from (its top folder, absolute).
+std::string source_root();
+
 /// The git revision of the source tree this aislib was built from: "<sha>", "<sha>-dirty" when
 /// tracked files differ from it, "unknown" outside a git checkout.
 std::string git_revision();

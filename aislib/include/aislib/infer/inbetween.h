@@ -25,8 +25,14 @@ std::vector<int64_t> parse_key_list(const std::string& text);
 /// A text file of frame numbers separated by commas, whitespace or newlines; '#' starts a comment.
 std::vector<int64_t> read_key_file(const std::string& path);
 
+/// "the input has 53 controllers, the checkpoint 54; the first that differs: 'C', the input's
+/// controller 7, which the checkpoint's rig lacks": both rigs' sizes and the first controller
+/// that differs (one rig lacks it; else another at its position; else other attributes).
+std::string rig_counts(const rig::RigSchema& input, const rig::RigSchema& model);
+
 /// Throws core::DataError "the rig does not match the checkpoint's schema: missing controllers:
-/// A, B; extra controllers: C" (then attribute differences) unless the schemas are equal.
+/// A, B; extra controllers: C (rig_counts)" (then attribute differences) unless the schemas are
+/// equal.
 void check_rig(const rig::RigSchema& clip_schema, const rig::RigSchema& model_schema);
 
 struct InferResult {
