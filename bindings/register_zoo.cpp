@@ -6,6 +6,8 @@
 #include <optional>
 
 #include "aislib/infer/inbetween.h"
+#include "aislib/io/curves.h"
+#include "aislib/rig/clip.h"
 #include "aislib/zoo/zoo.h"
 #include "register.h"
 
@@ -74,16 +76,31 @@ void register_zoo(py::module_& m) {
       "window is the model's training window unless given (0: the whole keypose span).");
   sub.def(
       "matching",
-      [](const std::vector<std::string>& bone_names) {
+      [](const std::vector<std::string>& controllers) {
         std::vector<zoo::Entry> out;
         for (const auto& e : zoo::list()) {
-          if (zoo::rig_fits_bones(zoo::entry_schema(e), bone_names)) out.push_back(e);
+          if (zoo::rig_covers(zoo::entry_schema(e), controllers)) out.push_back(e);
         }
         return entries(out);
       },
-      py::arg("bone_names"),
-      "The zoo models whose every controller but the armature object's is one of these bones "
-      "(an armature's bones): the models that can run on that armature.");
+      py::arg("controllers"),
+      "The zoo models whose rig has every one of these controllers (those an action animates): "
+      "the models that can in-between it.");
+  sub.def(
+      "matching_curves",
+      [](const std::string& curves_json) {
+        const auto clip = rig::clip_from_curves(io::parse_curves(curves_json, "<curves>"));
+        std::vector<std::string> names;
+        for (const auto& c : clip.schema.controllers()) names.push_back(c.name);
+        std::vector<zoo::Entry> out;
+        for (const auto& e : zoo::list()) {
+          if (zoo::rig_covers(zoo::entry_schema(e), names)) out.push_back(e);
+        }
+        return entries(out);
+      },
+      py::arg("curves"),
+      "matching() for the controllers a curve file's JSON text (an action exported as "
+      "*.keys.json) animates, as aislib reads them.");
   sub.def(
       "register",
       [](const std::string& checkpoint, const std::string& name, const std::string& licence,

@@ -49,14 +49,15 @@ train_one() {
   if [ "$folder" = models ]; then
     # The shipped model beside the classical baselines, for docs/models.md.
     local md="results/zoo-$name.md" b
-    AISLIB_MODELS="$folder" "$ais" eval --model "zoo:$name" "${eval_args[@]}" --markdown "$md.part" >/dev/null
+    AISLIB_MODELS="$folder" "$ais" eval --model "zoo:$name" "${eval_args[@]}" --markdown "$run/zoo_eval.md" >/dev/null
+    cp "$run/zoo_eval.md" "$run/results.md"
     for b in ${baselines//,/ }; do
       AISLIB_MODELS="$folder" "$ais" eval --model "baseline:$b" --normalizer "zoo:$name" "${eval_args[@]}" \
         --markdown "$run/$b.md" >/dev/null
-      printf '\n' >> "$md.part"
-      cat "$run/$b.md" >> "$md.part"
+      printf '\n' >> "$run/results.md"
+      cat "$run/$b.md" >> "$run/results.md"
     done
-    mv "$md.part" "$md"
+    cp "$run/results.md" "$md"
   fi
   echo "== $name: $(( $(date +%s) - t0 )) s"
 }

@@ -17,8 +17,13 @@ void add_infer_input_options(CLI::App* cmd, InferInputArgs& args) {
   cmd->add_option("--window", args.window,
                   "frames per model window (default: the training window of the checkpoint's run; "
                   "0: whole span)");
+  // Curves: an action keys some of the rig's controllers, so the rest take rest values by default
+  // (as in the Blender add-on); --strict-rig refuses such a file instead.
+  args.options.allow_missing = true;
   cmd->add_flag("--allow-missing", args.options.allow_missing,
-                "curves: rig controllers the file does not animate take rest values");
+                "curves: rig controllers the file does not animate take rest values (the default)");
+  cmd->add_flag("--strict-rig{false}", args.options.allow_missing,
+                "curves: refuse a file that does not animate every controller of the rig");
 }
 
 aislib::infer::Inbetweener load_model(const InferInputArgs& args) {

@@ -9,8 +9,8 @@ and running again is the retake loop. Keys-only mode writes keys only where the 
 says synthesis dominates, as Bezier breakdown keys.
 
 The model is a checkpoint file or a model of aislib's zoo: the panel lists the zoo models whose
-rig fits the active armature (every controller of the model is one of its bones), and a chosen
-one is loaded as "zoo:NAME", verified against the zoo's sha256.
+rig fits the active armature's action (the model knows every controller the action animates),
+and a chosen one is loaded as "zoo:NAME", verified against the zoo's sha256.
 
 aislib's Python module must be importable: set the add-on preference / scene property
 "aislib build" to the build/python folder (or put it on PYTHONPATH). Blender 3.4 as packaged by
@@ -60,11 +60,15 @@ def _model(checkpoint, build_python=""):
 
 
 def zoo_models_for(obj, build_python=""):
-    """The zoo models (aislib.zoo dicts) that can run on the armature `obj`: every controller of
-    the model but the armature object's is one of its bones."""
+    """The zoo models (aislib.zoo dicts) that can in-between the armature `obj`'s action: the
+    model's rig has every controller the action animates (the others take rest values). An
+    armature without an action fits none."""
     _import_infer(build_python)
     import aislib
-    return aislib.zoo.matching([b.name for b in obj.data.bones])
+    if obj.animation_data is None or obj.animation_data.action is None:
+        return []
+    doc = action_to_curves(obj.animation_data.action, 24.0)
+    return aislib.zoo.matching_curves(json.dumps(doc))
 
 
 def _zoo_items(scene, context):

@@ -241,7 +241,7 @@ TEST_CASE("a malformed index is reported with its entry and field", "[zoo]") {
   CHECK_THROWS_AS(zoo::read_index(zoo.folder), core::ParseError);
 }
 
-TEST_CASE("the schema hash and bone matching follow the rig", "[zoo]") {
+TEST_CASE("the schema hash and the controller cover follow the rig", "[zoo]") {
   rig::RigSchema a({{"object", {{"location", rig::AttributeKind::kTranslation}}},
                     {"Hips", {{"rotation", rig::AttributeKind::kRotation}}}});
   rig::RigSchema b({{"object", {{"location", rig::AttributeKind::kTranslation}}},
@@ -249,8 +249,10 @@ TEST_CASE("the schema hash and bone matching follow the rig", "[zoo]") {
   CHECK(zoo::schema_hash(a) == zoo::schema_hash(rig::RigSchema::from_json(a.to_json())));
   CHECK(zoo::schema_hash(a).size() == 16);
   CHECK(zoo::schema_hash(a) != zoo::schema_hash(b));
-  CHECK(zoo::rig_fits_bones(a, {"Hips", "Spine"}));  // "object" is the armature, not a bone
-  CHECK_FALSE(zoo::rig_fits_bones(a, {"Spine"}));
+  CHECK(zoo::rig_covers(a, {"Hips"}));  // an action keying some of the rig's controllers
+  CHECK(zoo::rig_covers(a, {"object", "Hips"}));
+  CHECK_FALSE(zoo::rig_covers(a, {"Hips", "Spine"}));  // one the model does not know
+  CHECK_FALSE(zoo::rig_covers(a, {}));
 }
 
 TEST_CASE("a rig mismatch names both rigs' controller counts and the first that differs",

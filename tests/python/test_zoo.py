@@ -94,8 +94,14 @@ def test_shipped_model_matches_its_sha256_and_reproduces_its_index_scores(name):
 def test_infer_with_the_quaternius_zoo_model_on_the_animators_keys():
     keys = data("quaternius", "Male_Casual", "Man_Walk.keys.json")
     out = os.path.join(WORK, "zoo_walk.keys.json")
-    proc = run_ais(["infer", "--model", "zoo:quaternius_male", "--input", keys, "--out", out], empty_user_zoo("infer"))
+    user = empty_user_zoo("infer")
+    proc = run_ais(["infer", "--model", "zoo:quaternius_male", "--input", keys, "--out", out], user)
     assert "in-betweened from" in proc.stdout
+    # The action keys 26 of the rig's 47 controllers: the others hold their rest pose, with a warning.
+    assert "of the checkpoint's 47 controllers are not animated by the input" in proc.stderr
+    strict = run_ais(["infer", "--model", "zoo:quaternius_male", "--input", keys, "--strict-rig", "--out", out], user,
+                     check=False)
+    assert strict.returncode == 5 and "missing controllers: " in strict.stderr
     src, res = json.load(open(keys)), json.load(open(out))
     first, last = (int(f) for f in src["frame_range"])
     by_path = {(c["data_path"], c["array_index"]): c for c in res["fcurves"]}
@@ -162,9 +168,11 @@ def test_python_lists_loads_and_matches_zoo_models(monkeypatch):
     assert aislib.zoo.resolve("plain/path.ckpt") == "plain/path.ckpt"
     with pytest.raises(aislib.UsageError, match="unknown zoo model 'nope' \\(known: "):
         aislib.zoo.load("nope")
-    bones = [c for c in model.controllers if c != "object"] + ["DEF-extra"]
-    matching = {m["name"] for m in aislib.zoo.matching(bones)}
+    # An action keys some of the rig's controllers: the models that know them all fit it.
+    walk = open(data("quaternius", "Male_Casual", "Man_Walk.keys.json")).read()
+    matching = {m["name"] for m in aislib.zoo.matching_curves(walk)}
     assert {"quaternius_male", "quaternius_female"} <= matching and "synthetic_studio" not in matching
-    assert "quaternius_male" not in {m["name"] for m in aislib.zoo.matching(bones[1:])}
+    assert {m["name"] for m in aislib.zoo.matching(model.controllers[:5])} >= {"quaternius_male"}
+    assert "quaternius_male" not in {m["name"] for m in aislib.zoo.matching(model.controllers[:5] + ["Tail"])}
     checkpoint = aislib.load_checkpoint("zoo:synthetic_studio")
     assert checkpoint.pose_dim == 64

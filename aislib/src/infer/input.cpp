@@ -6,6 +6,7 @@
 #include <set>
 
 #include "aislib/core/error.h"
+#include "aislib/core/logging.h"
 #include "aislib/data/synthetic.h"
 #include "aislib/schedules/dba.h"
 #include "aislib/schedules/eval_sets.h"
@@ -35,10 +36,15 @@ rig::Clip curves_on_rig(const io::CurveClip& curves, const rig::RigSchema& schem
   for (const auto& c : own.controllers()) {
     if (schema.find_controller(c.name) < 0) extra.push_back(c.name);
   }
-  if (!allow_missing) {
-    for (const auto& c : schema.controllers()) {
-      if (own.find_controller(c.name) < 0) missing.push_back(c.name);
-    }
+  for (const auto& c : schema.controllers()) {
+    if (own.find_controller(c.name) < 0) missing.push_back(c.name);
+  }
+  if (allow_missing && !missing.empty()) {
+    // An action often keys only some of the rig's controllers; the rest hold their rest pose.
+    core::log_warn("{} of the checkpoint's {} controllers are not animated by the input and take "
+                   "rest values: {}",
+                   missing.size(), schema.controllers().size(), join(missing));
+    missing.clear();
   }
   if (!extra.empty() || !missing.empty()) {
     std::string msg = "the rig does not match the checkpoint's schema: ";

@@ -266,10 +266,10 @@ rig::RigSchema entry_schema(const Entry& entry) {
   return rig::RigSchema::from_json(models::read_checkpoint_header(entry.path()).at("schema"));
 }
 
-bool rig_fits_bones(const rig::RigSchema& schema, const std::vector<std::string>& bone_names) {
-  const std::set<std::string> bones(bone_names.begin(), bone_names.end());
-  for (const auto& c : schema.controllers()) {
-    if (c.name != "object" && !bones.count(c.name)) return false;
+bool rig_covers(const rig::RigSchema& schema, const std::vector<std::string>& controllers) {
+  if (controllers.empty()) return false;
+  for (const auto& c : controllers) {
+    if (schema.find_controller(c) < 0) return false;
   }
   return true;
 }

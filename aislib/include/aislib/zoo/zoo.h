@@ -87,9 +87,11 @@ std::string schema_hash(const rig::RigSchema& schema);
 /// The schema stored in a zoo model's checkpoint (its header only; verified first).
 rig::RigSchema entry_schema(const Entry& entry);
 
-/// True when every controller of `schema` but the armature object's ("object") is among
-/// `bone_names`: the model can run on an armature with these bones.
-bool rig_fits_bones(const rig::RigSchema& schema, const std::vector<std::string>& bone_names);
+/// True when `controllers` is not empty and every one of them is a controller of `schema`: a
+/// model of that schema can in-between an action animating them (the schema's other controllers
+/// take rest values). An action keys only some of a rig's controllers, so this, not equality, is
+/// what "the model fits the armature's action" means.
+bool rig_covers(const rig::RigSchema& schema, const std::vector<std::string>& controllers);
 
 /// The run folder of a checkpoint: its folder or one of the two above it that holds a
 /// config.json (a run directory, or a zoo model's folder); std::nullopt when there is none.
