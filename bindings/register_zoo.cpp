@@ -44,6 +44,15 @@ py::list entries(const std::vector<zoo::Entry>& v) {
   return out;
 }
 
+/// The zoo models whose rig has every one of `controllers` (zoo::rig_covers).
+py::list covering(const std::vector<std::string>& controllers) {
+  std::vector<zoo::Entry> out;
+  for (const auto& e : zoo::list()) {
+    if (zoo::rig_covers(zoo::entry_schema(e), controllers)) out.push_back(e);
+  }
+  return entries(out);
+}
+
 }  // namespace
 
 void register_zoo(py::module_& m) {
@@ -76,13 +85,7 @@ void register_zoo(py::module_& m) {
       "window is the model's training window unless given (0: the whole keypose span).");
   sub.def(
       "matching",
-      [](const std::vector<std::string>& controllers) {
-        std::vector<zoo::Entry> out;
-        for (const auto& e : zoo::list()) {
-          if (zoo::rig_covers(zoo::entry_schema(e), controllers)) out.push_back(e);
-        }
-        return entries(out);
-      },
+      &covering,
       py::arg("controllers"),
       "The zoo models whose rig has every one of these controllers (those an action animates): "
       "the models that can in-between it.");
@@ -92,11 +95,7 @@ void register_zoo(py::module_& m) {
         const auto clip = rig::clip_from_curves(io::parse_curves(curves_json, "<curves>"));
         std::vector<std::string> names;
         for (const auto& c : clip.schema.controllers()) names.push_back(c.name);
-        std::vector<zoo::Entry> out;
-        for (const auto& e : zoo::list()) {
-          if (zoo::rig_covers(zoo::entry_schema(e), names)) out.push_back(e);
-        }
-        return entries(out);
+        return covering(names);
       },
       py::arg("curves"),
       "matching() for the controllers a curve file's JSON text (an action exported as "
