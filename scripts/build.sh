@@ -1,13 +1,21 @@
 #!/usr/bin/env bash
-# Configures and builds aislib. Usage: scripts/build.sh [release|asan] (default release).
+# Configures and builds aislib. Usage: scripts/build.sh [release|asan] [TARGET...] (default
+# release, every target; scripts/run.sh builds only `ais`, the main job's one).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 preset="${1:-release}"
+shift $(( $# > 0 ? 1 : 0 ))
+targets=()
+for t in "$@"; do targets+=(--target "$t"); done
 "$here/scripts/setup.sh"
 export CCACHE_BASEDIR="$here"
 jobs="${AISLIB_BUILD_JOBS:-$(nproc)}"
 case "$preset" in
-  release) dir="$here/build"; flags=(-DCMAKE_BUILD_TYPE=Release -DAISLIB_BUILD_PYTHON=ON) ;;
+  # A unity build, as the asan preset: most of a Release object's cost is torch's headers, which a
+  # unity file of 8 sources parses once (docs/performance.md, "The first build": cold and warm times).
+  release) dir="$here/build"
+           flags=(-DCMAKE_BUILD_TYPE=Release -DAISLIB_BUILD_PYTHON=ON -DCMAKE_UNITY_BUILD=ON
+                  -DCMAKE_UNITY_BUILD_BATCH_SIZE=8) ;;
   # A unity build: the cost of a Debug ASan object is mostly torch's headers and the template
   # code they instantiate, which a unity file pays once for several sources (cold: 377 s on 2 cores,
   # docs/security.md). No precompiled header: its .gch differs per checkout, so ccache would miss.
@@ -21,4 +29,4 @@ case "$preset" in
   *) echo "unknown preset '$preset' (known: release, asan)" >&2; exit 2 ;;
 esac
 cmake -S "$here" -B "$dir" -DPython_EXECUTABLE=/usr/bin/python3 "${flags[@]}" >/dev/null
-cmake --build "$dir" -j "$jobs"
+cmake --build "$dir" -j "$jobs" "${targets[@]}"

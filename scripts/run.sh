@@ -5,7 +5,8 @@
 # Extra arguments are passed to `ais` instead (e.g. scripts/run.sh inspect ../shared/data/lafan1).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-"$here/scripts/build.sh" release >/dev/null
+# Only the `ais` tool: the tests, the benchmarks and the Python module are the test command's.
+"$here/scripts/build.sh" release ais >/dev/null
 export OPENBLAS_NUM_THREADS=1
 if [ $# -gt 0 ]; then
   exec "$here/build/apps/ais" "$@"
