@@ -24,13 +24,13 @@ py::dict entry_dict(const zoo::Entry& e) {
   d["folder"] = e.folder;
   d["sha256"] = e.sha256;
   d["bytes"] = e.bytes;
-  d["rig"] = py::dict(py::arg("schema_hash") = e.rig.schema_hash,
-                      py::arg("controllers") = e.rig.controllers,
-                      py::arg("pose_dim") = e.rig.pose_dim);
+  d["rig"] =
+      py::dict(py::arg("schema_hash") = e.rig.schema_hash,
+               py::arg("controllers") = e.rig.controllers, py::arg("pose_dim") = e.rig.pose_dim);
   d["data"] = e.data;
   d["licence"] = e.licence;
-  d["trained"] = py::dict(py::arg("command") = e.trained_command,
-                          py::arg("revision") = e.trained_revision);
+  d["trained"] =
+      py::dict(py::arg("command") = e.trained_command, py::arg("revision") = e.trained_revision);
   d["held_out"] = e.held_out;
   d["scores"] = e.scores;
   d["score_command"] = e.score_command;
@@ -61,12 +61,14 @@ void register_zoo(py::module_& m) {
       "Trained models by name: the user zoo ($AISLIB_MODELS or ~/.local/share/aislib/models) "
       "before the shipped one (models/ of the source tree). zoo:NAME works wherever a checkpoint "
       "path does.");
-  sub.def("list", [] { return entries(zoo::list()); },
-          "Every zoo model as a dict (name, description, path, sha256, bytes, rig {schema_hash, "
-          "controllers, pose_dim}, data, licence, trained {command, revision}, held_out, scores, "
-          "score_command); a user model hides a shipped one of the same name.");
-  sub.def("find", [](const std::string& name) { return entry_dict(zoo::find(name)); },
-          py::arg("name"), "One model's dict; an unknown name raises UsageError listing the known.");
+  sub.def(
+      "list", [] { return entries(zoo::list()); },
+      "Every zoo model as a dict (name, description, path, sha256, bytes, rig {schema_hash, "
+      "controllers, pose_dim}, data, licence, trained {command, revision}, held_out, scores, "
+      "score_command); a user model hides a shipped one of the same name.");
+  sub.def(
+      "find", [](const std::string& name) { return entry_dict(zoo::find(name)); }, py::arg("name"),
+      "One model's dict; an unknown name raises UsageError listing the known.");
   sub.def("resolve", &zoo::resolve, py::arg("spec"),
           "zoo:NAME -> the verified checkpoint path (CheckpointError when its sha256 differs from "
           "the index's); any other string unchanged.");
@@ -83,12 +85,9 @@ void register_zoo(py::module_& m) {
       py::arg("name"), py::arg("window") = py::none(),
       "An aislib.infer.Inbetweener of the zoo model NAME (or 'zoo:NAME'), verified first; its "
       "window is the model's training window unless given (0: the whole keypose span).");
-  sub.def(
-      "matching",
-      &covering,
-      py::arg("controllers"),
-      "The zoo models whose rig has every one of these controllers (those an action animates): "
-      "the models that can in-between it.");
+  sub.def("matching", &covering, py::arg("controllers"),
+          "The zoo models whose rig has every one of these controllers (those an action animates): "
+          "the models that can in-between it.");
   sub.def(
       "matching_curves",
       [](const std::string& curves_json) {

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
+#include "aislib/core/error.h"
 #include "aislib/models/builder.h"
 #include "aislib/models/checkpoint.h"
-#include "aislib/core/error.h"
 #include "aislib/models/registry.h"
 #include "aislib/zoo/zoo.h"
 #include "commands.h"
@@ -66,7 +66,8 @@ void run_zoo_list() {
               << "  data: " << e.data << " (licence: " << e.licence << ")\n";
     if (!e.scores.empty()) {
       std::string line;
-      for (const auto& [k, v] : e.scores) line += fmt::format("{}{} {:.4g}", line.empty() ? "" : ", ", k, v);
+      for (const auto& [k, v] : e.scores)
+        line += fmt::format("{}{} {:.4g}", line.empty() ? "" : ", ", k, v);
       std::cout << "  held out: " << e.held_out << ": " << line << "\n";
     }
   }
@@ -118,8 +119,8 @@ void register_model(CLI::App& app) {
 
   auto reg = std::make_shared<aislib::zoo::RegisterOptions>();
   auto checkpoint_path = std::make_shared<std::string>();
-  auto* r = cmd->add_subcommand(
-      "register", "Add a trained checkpoint to a zoo folder (default: the user zoo)");
+  auto* r = cmd->add_subcommand("register",
+                                "Add a trained checkpoint to a zoo folder (default: the user zoo)");
   r->add_option("checkpoint", *checkpoint_path, "best.ckpt of a run")->required();
   r->add_option("--name", reg->name, "the zoo name ([A-Za-z0-9_.-]+)")->required();
   r->add_option("--folder", reg->folder,
@@ -148,10 +149,10 @@ void register_model(CLI::App& app) {
   sc->add_option("--folder", *scores_folder, "zoo folder (default: the user zoo)");
   sc->callback([scores_folder, scores_name, scores_json] {
     const auto folder = scores_folder->empty() ? aislib::zoo::user_dir() : *scores_folder;
-    const auto e = aislib::zoo::set_scores(folder, *scores_name,
-                                           aislib::core::read_text_file(*scores_json));
-    std::cout << "zoo:" << e.name << ": " << e.scores.size() << " scores from `"
-              << e.score_command << "`\n";
+    const auto e =
+        aislib::zoo::set_scores(folder, *scores_name, aislib::core::read_text_file(*scores_json));
+    std::cout << "zoo:" << e.name << ": " << e.scores.size() << " scores from `" << e.score_command
+              << "`\n";
   });
 }
 

@@ -55,7 +55,8 @@ rig::Clip synthetic_clip() {
   return character.generate_clip("c", 1).clip;
 }
 
-/// An untrained tiny checkpoint on the clip's rig, in a run folder with a config.json and meta.json.
+/// An untrained tiny checkpoint on the clip's rig, in a run folder with a config.json and
+/// meta.json.
 std::string tiny_run(const rig::Clip& clip, const std::string& name) {
   torch::manual_seed(3);
   const auto c = testing::tiny_model_config();
@@ -73,8 +74,7 @@ std::string tiny_run(const rig::Clip& clip, const std::string& name) {
 }  // namespace
 
 TEST_CASE("sha256 matches the FIPS 180-4 example vectors", "[zoo]") {
-  CHECK(core::sha256_hex("") ==
-        "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  CHECK(core::sha256_hex("") == "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
   CHECK(core::sha256_hex("abc") ==
         "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
   CHECK(core::sha256_hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq") ==
@@ -232,7 +232,8 @@ TEST_CASE("a malformed index is reported with its entry and field", "[zoo]") {
   CHECK_THROWS_WITH(zoo::read_index(zoo.folder),
                     Catch::Contains("models[0]: unknown field 'licnce' (did you mean 'licence'?)"));
   core::write_file_atomic(index, entry("    scores: {prod.stl1: high}\n"));
-  CHECK_THROWS_WITH(zoo::read_index(zoo.folder), Catch::Contains("models[0] (m).scores.prod.stl1: wrong type"));
+  CHECK_THROWS_WITH(zoo::read_index(zoo.folder),
+                    Catch::Contains("models[0] (m).scores.prod.stl1: wrong type"));
   auto no_sha = entry("");
   no_sha.replace(no_sha.find("sha256"), 6, "sha");
   core::write_file_atomic(index, no_sha);

@@ -94,8 +94,8 @@ std::string rig_counts(const rig::RigSchema& input, const rig::RigSchema& model)
   }
   for (size_t i = 0; i < std::min(a.size(), b.size()) && first.empty(); ++i) {
     if (a[i].name != b[i].name) {
-      first = "'" + a[i].name + "' at position " + std::to_string(i) + ", where the checkpoint has '" +
-              b[i].name + "'";
+      first = "'" + a[i].name + "' at position " + std::to_string(i) +
+              ", where the checkpoint has '" + b[i].name + "'";
     } else if (!rig::RigSchema({a[i]}).difference(rig::RigSchema({b[i]})).empty()) {
       first = "'" + a[i].name + "', whose attributes differ";
     }
@@ -141,7 +141,8 @@ int64_t run_training_window(const std::string& checkpoint_path) {
   if (!run) return 0;
   try {
     const auto j = nlohmann::json::parse(core::read_text_file(*run + "/config.json"));
-    if (j.contains("data") && j["data"].contains("window")) return j["data"]["window"].get<int64_t>();
+    if (j.contains("data") && j["data"].contains("window"))
+      return j["data"]["window"].get<int64_t>();
   } catch (const std::exception&) {
     // not a run's config
   }

@@ -41,9 +41,10 @@ rig::Clip curves_on_rig(const io::CurveClip& curves, const rig::RigSchema& schem
   }
   if (allow_missing && !missing.empty()) {
     // An action often keys only some of the rig's controllers; the rest hold their rest pose.
-    core::log_warn("{} of the checkpoint's {} controllers are not animated by the input and take "
-                   "rest values: {}",
-                   missing.size(), schema.controllers().size(), join(missing));
+    core::log_warn(
+        "{} of the checkpoint's {} controllers are not animated by the input and take "
+        "rest values: {}",
+        missing.size(), schema.controllers().size(), join(missing));
     missing.clear();
   }
   if (!extra.empty() || !missing.empty()) {

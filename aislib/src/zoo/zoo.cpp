@@ -46,8 +46,8 @@ T field(const YAML::Node& node, const std::string& key, const std::string& where
   try {
     return v.as<T>();
   } catch (const YAML::Exception&) {
-    throw index_error(where + "." + key, "wrong type (line " + std::to_string(v.Mark().line + 1) +
-                                             ")");
+    throw index_error(where + "." + key,
+                      "wrong type (line " + std::to_string(v.Mark().line + 1) + ")");
   }
 }
 
@@ -59,10 +59,9 @@ T optional_field(const YAML::Node& node, const std::string& key, const std::stri
 
 Entry entry_from_yaml(const YAML::Node& n, const std::string& where) {
   if (!n.IsMap()) throw index_error(where, "an entry must be a mapping");
-  static const std::set<std::string> known{"name",     "file",    "sha256",   "bytes",
-                                           "description", "rig",  "data",     "licence",
-                                           "trained",  "held_out", "scores", "score_command",
-                                           "prepare_command"};
+  static const std::set<std::string> known{
+      "name",    "file",     "sha256", "bytes",         "description",    "rig", "data", "licence",
+      "trained", "held_out", "scores", "score_command", "prepare_command"};
   for (const auto& kv : n) {
     const auto key = kv.first.as<std::string>();
     if (!known.count(key)) {
@@ -228,8 +227,8 @@ Entry find(const std::string& name) {
   }
   const auto guess = config::closest_match(name, known);
   throw core::Error(core::ErrorClass::kUsage,
-                    "unknown zoo model '" + name + "' (known: " +
-                        (known.empty() ? std::string("none") : join(known)) + ")" +
+                    "unknown zoo model '" + name +
+                        "' (known: " + (known.empty() ? std::string("none") : join(known)) + ")" +
                         (guess.empty() ? "" : "; did you mean '" + guess + "'?") +
                         "; zoo folders searched: " + join(search_dirs()));
 }
@@ -242,10 +241,10 @@ void verify(const Entry& entry) {
   }
   const auto digest = core::sha256_file(path);
   if (digest != entry.sha256) {
-    throw core::Error(core::ErrorClass::kCheckpoint,
-                      "zoo model '" + entry.name + "': checkpoint '" + path +
-                          "' is corrupt: its sha256 is " + digest + ", the index says " +
-                          entry.sha256);
+    throw core::Error(core::ErrorClass::kCheckpoint, "zoo model '" + entry.name +
+                                                         "': checkpoint '" + path +
+                                                         "' is corrupt: its sha256 is " + digest +
+                                                         ", the index says " + entry.sha256);
   }
 }
 
@@ -297,9 +296,9 @@ std::map<std::string, double> flatten_scores(const std::string& eval_report_json
 
 Entry register_model(const std::string& checkpoint, const RegisterOptions& o) {
   if (!std::regex_match(o.name, std::regex("[A-Za-z0-9_.-]+")))
-    throw core::Error(core::ErrorClass::kUsage,
-                      "a zoo model's name must be letters, digits, '_', '.' or '-': '" + o.name +
-                          "'");
+    throw core::Error(
+        core::ErrorClass::kUsage,
+        "a zoo model's name must be letters, digits, '_', '.' or '-': '" + o.name + "'");
   // Loading proves the file is a whole, consistent checkpoint before it enters a zoo.
   const auto ck = models::load_checkpoint(checkpoint);
   const std::string folder = o.folder.empty() ? user_dir() : o.folder;
@@ -352,8 +351,8 @@ Entry register_model(const std::string& checkpoint, const RegisterOptions& o) {
 Entry set_scores(const std::string& folder, const std::string& name,
                  const std::string& eval_report_json) {
   auto entries = read_index(folder);
-  auto it = std::find_if(entries.begin(), entries.end(),
-                         [&](const Entry& e) { return e.name == name; });
+  auto it =
+      std::find_if(entries.begin(), entries.end(), [&](const Entry& e) { return e.name == name; });
   if (it == entries.end())
     throw core::Error(core::ErrorClass::kUsage,
                       "no zoo model '" + name + "' in " + folder + " to set scores on");

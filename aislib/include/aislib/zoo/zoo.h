@@ -33,8 +33,8 @@ struct Entry {
   int64_t bytes = 0;
   std::string description;
   RigInfo rig;
-  std::string data;          ///< what it was trained on
-  std::string licence;       ///< the training data's licence
+  std::string data;     ///< what it was trained on
+  std::string licence;  ///< the training data's licence
   std::string trained_command;
   std::string trained_revision;
   std::string held_out;  ///< what its scores are measured on
@@ -110,7 +110,7 @@ struct RegisterOptions {
   std::string held_out;
   std::string trained_command;
   std::string prepare_command;  ///< Entry::prepare_command
-  bool replace = false;  ///< replace an entry of the same name instead of failing
+  bool replace = false;         ///< replace an entry of the same name instead of failing
 };
 
 /// Copies `checkpoint` to FOLDER/NAME/model.ckpt (with config.json and meta.json of its run
