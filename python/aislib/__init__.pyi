@@ -10,6 +10,7 @@ from . import models as models
 from . import eval as eval
 from . import train as train
 from . import infer as infer
+from . import zoo as zoo
 from . import nn as nn
 from ._aislib import (CheckpointError as CheckpointError, ConfigError as ConfigError,
                       DataError as DataError, Error as Error, IoError as IoError,

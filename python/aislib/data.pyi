@@ -16,6 +16,7 @@ import aislib.models
 import aislib.eval
 import aislib.train
 import aislib.infer
+import aislib.zoo
 
 class Split:
     def __init__(*args: Any, **kwargs: Any) -> Any: ...

@@ -16,6 +16,7 @@ import aislib.models
 import aislib.eval
 import aislib.train
 import aislib.infer
+import aislib.zoo
 
 def axis_angle_to_matrix(aa: torch.Tensor) -> torch.Tensor:
     """

@@ -16,6 +16,7 @@ import aislib.models
 import aislib.eval
 import aislib.train
 import aislib.infer
+import aislib.zoo
 
 class Model:
     """
@@ -159,7 +160,7 @@ def head_names() -> List[str]:
 
 def load_checkpoint(path: str) -> aislib.models.Model:
     """
-    The model of a checkpoint file (the CLI's format), in eval mode, with its rig, normaliser and metadata.
+    The model of a checkpoint file (the CLI's format) or of zoo:NAME (verified against the zoo's sha256), in eval mode, with its rig, normaliser and metadata.
     """
     ...
 
