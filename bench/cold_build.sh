@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The first build on a new machine (issue 23): a fresh clone at REV with an empty ccache, timed
 # through `scripts/build.sh release [TARGET...]` (packages already installed), then a warm rebuild
-# after a one-line change to one library source (ccache filled by the cold build). Appends one
-# markdown row to OUT (default results/cold_build.md, written with its header when missing).
+# after a one-line code change to one library source (ccache filled by the cold build). The change
+# is code, not a comment: ccache hashes the preprocessed source, so a comment-only change would be
+# a cache hit. Appends one markdown row to OUT (default results/cold_build.md, written with its
+# header when missing).
 #
 #   bench/cold_build.sh REV [TARGET...]         # e.g. bench/cold_build.sh HEAD ais
 #
@@ -23,14 +25,14 @@ t0=$(date +%s.%N)
 "$work/aislib/scripts/build.sh" release "$@" > "$work/cold.log" 2>&1
 t1=$(date +%s.%N)
 objects=$(grep -c "Building CXX object" "$work/cold.log" || true)
-# One library source changed by a comment: what a developer's edit-build loop waits for.
-echo "// cold_build.sh: a one-line change" >> "$work/aislib/aislib/src/eval/metrics.cpp"
+# One library source changed by a line of code: what a developer's edit-build loop waits for.
+echo "[[maybe_unused]] static const int aislib_cold_build_change = 1;" >> "$work/aislib/aislib/src/eval/metrics.cpp"
 t2=$(date +%s.%N)
 "$work/aislib/scripts/build.sh" release "$@" > "$work/warm.log" 2>&1
 t3=$(date +%s.%N)
 warm_objects=$(grep -c "Building CXX object" "$work/warm.log" || true)
 load_end="$(cut -d' ' -f1 /proc/loadavg)"
-unity="$(grep -s 'CMAKE_UNITY_BUILD:BOOL=ON' "$work/aislib/build/CMakeCache.txt" || true)"
+unity="$(grep -sE '^CMAKE_UNITY_BUILD:[A-Z]+=ON' "$work/aislib/build/CMakeCache.txt" || true)"
 targets="${*:-every target}"
 if [ ! -f "$out" ]; then
   {
@@ -39,7 +41,7 @@ if [ ! -f "$out" ]; then
     echo "<!-- written by bench/cold_build.sh: do not edit by hand -->"
     echo "Each row: \`bench/cold_build.sh REV [TARGET...]\` on $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')), host $(hostname):"
     echo "a fresh clone, an empty ccache, \`scripts/build.sh release [TARGET...]\` with the packages installed;"
-    echo "then the same command after a one-line change to aislib/src/eval/metrics.cpp."
+    echo "then the same command after a one-line code change to aislib/src/eval/metrics.cpp (ccache warm)."
     echo
     echo "| revision | targets | unity build | cold | objects | warm, one file changed | objects | load (start, end) | date |"
     echo "|---|---|---|---|---|---|---|---|---|"
