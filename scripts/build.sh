@@ -13,8 +13,10 @@ jobs="${AISLIB_BUILD_JOBS:-$(nproc)}"
 case "$preset" in
   # A unity build, as the asan preset: most of a Release object's cost is torch's headers, which a
   # unity file of 8 sources parses once (docs/performance.md, "The first build": cold and warm times).
+  # AISLIB_UNITY=0 turns it off (one object per source; bench/cold_build.sh measures both).
   release) dir="$here/build"
-           flags=(-DCMAKE_BUILD_TYPE=Release -DAISLIB_BUILD_PYTHON=ON -DCMAKE_UNITY_BUILD=ON
+           flags=(-DCMAKE_BUILD_TYPE=Release -DAISLIB_BUILD_PYTHON=ON
+                  -DCMAKE_UNITY_BUILD="$([ "${AISLIB_UNITY:-1}" = 0 ] && echo OFF || echo ON)"
                   -DCMAKE_UNITY_BUILD_BATCH_SIZE=8) ;;
   # A unity build: the cost of a Debug ASan object is mostly torch's headers and the template
   # code they instantiate, which a unity file pays once for several sources (cold: 377 s on 2 cores,
