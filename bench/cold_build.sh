@@ -39,6 +39,10 @@ if [ ! -f "$out" ]; then
     echo "### The first build on a new machine"
     echo
     echo "<!-- written by bench/cold_build.sh: do not edit by hand -->"
+    echo "- written by: \`bench/cold_build.sh REV [TARGET...]\`, one row per call"
+    echo "- revision: $(git -C "$here" rev-parse HEAD)$( [ -n "$(git -C "$here" status --porcelain -uno)" ] && echo -dirty)"
+    echo "- machine: $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')), host $(hostname)"
+    echo
     echo "Each row: \`bench/cold_build.sh REV [TARGET...]\` on $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')), host $(hostname):"
     echo "a fresh clone, an empty ccache, \`scripts/build.sh release [TARGET...]\` with the packages installed;"
     echo "then the same command after a one-line code change to aislib/src/eval/metrics.cpp (ccache warm)."

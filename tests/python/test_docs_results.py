@@ -28,7 +28,7 @@ def test_quoted_results_files_exist_and_carry_their_provenance():
     for page, path in quoted:
         text = (ROOT / path).read_text()
         assert path.startswith("results/"), f"{page}: quotes {path}, outside results/"
-        assert re.search(r"^- written by: `(ais |scripts/)", text, re.M), f"{path}: no command"
+        assert re.search(r"^- written by: `(ais |scripts/|bench/)", text, re.M), f"{path}: no command"
         revision = re.search(r"^- revision: ([0-9a-f]{7,}\S*)$", text, re.M)
         assert revision, f"{path}: no revision"
         assert not revision.group(1).endswith("-dirty"), f"{path}: written from a dirty tree"
