@@ -39,20 +39,20 @@ rig::Clip curves_on_rig(const io::CurveClip& curves, const rig::RigSchema& schem
   for (const auto& c : schema.controllers()) {
     if (own.find_controller(c.name) < 0) missing.push_back(c.name);
   }
-  if (allow_missing && !missing.empty()) {
-    // An action often keys only some of the rig's controllers; the rest hold their rest pose.
-    core::log_warn(
-        "{} of the checkpoint's {} controllers are not animated by the input and take "
-        "rest values: {}",
-        missing.size(), schema.controllers().size(), join(missing));
-    missing.clear();
-  }
-  if (!extra.empty() || !missing.empty()) {
+  if (!extra.empty() || (!allow_missing && !missing.empty())) {
+    // A rig error names both sides, the controllers it lacks as well as the extra ones.
     std::string msg = "the rig does not match the checkpoint's schema: ";
     if (!extra.empty()) msg += "extra controllers: " + join(extra);
     if (!missing.empty())
       msg += std::string(extra.empty() ? "" : "; ") + "missing controllers: " + join(missing);
     throw core::DataError(msg + " (" + rig_counts(own, schema) + ")");
+  }
+  if (!missing.empty()) {
+    // An action often keys only some of the rig's controllers; the rest hold their rest pose.
+    core::log_warn(
+        "{} of the checkpoint's {} controllers are not animated by the input and take "
+        "rest values: {}",
+        missing.size(), schema.controllers().size(), join(missing));
   }
   return rig::clip_from_curves(curves, &schema);
 }
