@@ -30,7 +30,7 @@ Sha256::Sha256()
 
 void Sha256::block(const unsigned char* p) {
   uint32_t w[64];
-  for (int i = 0; i < 16; ++i) {
+  for (size_t i = 0; i < 16; ++i) {
     w[i] = (uint32_t(p[4 * i]) << 24) | (uint32_t(p[4 * i + 1]) << 16) |
            (uint32_t(p[4 * i + 2]) << 8) | uint32_t(p[4 * i + 3]);
   }
@@ -95,7 +95,7 @@ std::string Sha256::hex() {
   update(length, 8);
   std::string out(64, '0');
   static const char* digits = "0123456789abcdef";
-  for (int i = 0; i < 32; ++i) {
+  for (size_t i = 0; i < 32; ++i) {
     const uint32_t byte = (h_[i / 4] >> (24 - 8 * (i % 4))) & 0xff;
     out[2 * i] = digits[byte >> 4];
     out[2 * i + 1] = digits[byte & 0xf];

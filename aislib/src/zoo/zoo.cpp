@@ -75,8 +75,9 @@ Entry entry_from_yaml(const YAML::Node& n, const std::string& where) {
   const std::string at = where + " (" + e.name + ")";
   e.file = field<std::string>(n, "file", at);
   e.sha256 = field<std::string>(n, "sha256", at);
-  if (!std::regex_match(e.sha256, std::regex("[0-9a-f]{64}")))
+  if (!std::regex_match(e.sha256, std::regex("[0-9a-f]{64}"))) {
     throw index_error(at + ".sha256", "must be 64 lowercase hex digits");
+  }
   e.bytes = field<int64_t>(n, "bytes", at);
   e.description = optional_field<std::string>(n, "description", at, "");
   const auto rig = n["rig"];
@@ -134,8 +135,9 @@ void emit(YAML::Emitter& out, const Entry& e) {
   for (const auto& [k, v] : e.scores) out << YAML::Key << k << YAML::Value << exact(v);
   out << YAML::EndMap;
   out << YAML::Key << "score_command" << YAML::Value << e.score_command;
-  if (!e.prepare_command.empty())
+  if (!e.prepare_command.empty()) {
     out << YAML::Key << "prepare_command" << YAML::Value << e.prepare_command;
+  }
   out << YAML::EndMap;
 }
 
@@ -158,8 +160,8 @@ std::optional<std::string> zoo_name(const std::string& spec) {
 }
 
 std::string user_dir() {
-  if (const auto d = env("AISLIB_MODELS"); !d.empty()) return d;
-  if (const auto d = env("XDG_DATA_HOME"); !d.empty()) return d + "/aislib/models";
+  if (auto d = env("AISLIB_MODELS"); !d.empty()) return d;
+  if (auto d = env("XDG_DATA_HOME"); !d.empty()) return d + "/aislib/models";
   return env("HOME") + "/.local/share/aislib/models";
 }
 
@@ -179,13 +181,15 @@ std::vector<Entry> read_index(const std::string& folder) {
   std::vector<Entry> out;
   if (!root || root.IsNull()) return out;
   const auto models = root["models"];
-  if (!root.IsMap() || !models || !models.IsSequence())
+  if (!root.IsMap() || !models || !models.IsSequence()) {
     throw index_error(path, "expected a top-level 'models' list");
+  }
   std::set<std::string> seen;
   for (size_t i = 0; i < models.size(); ++i) {
     auto e = entry_from_yaml(models[i], path + ": models[" + std::to_string(i) + "]");
-    if (!seen.insert(e.name).second)
+    if (!seen.insert(e.name).second) {
       throw index_error(path, "model '" + e.name + "' is listed twice");
+    }
     e.folder = fs::absolute(folder).lexically_normal().string();
     out.push_back(std::move(e));
   }
@@ -295,10 +299,11 @@ std::map<std::string, double> flatten_scores(const std::string& eval_report_json
 }
 
 Entry register_model(const std::string& checkpoint, const RegisterOptions& o) {
-  if (!std::regex_match(o.name, std::regex("[A-Za-z0-9_.-]+")))
+  if (!std::regex_match(o.name, std::regex("[A-Za-z0-9_.-]+"))) {
     throw core::Error(
         core::ErrorClass::kUsage,
         "a zoo model's name must be letters, digits, '_', '.' or '-': '" + o.name + "'");
+  }
   // Loading proves the file is a whole, consistent checkpoint before it enters a zoo.
   const auto ck = models::load_checkpoint(checkpoint);
   const std::string folder = o.folder.empty() ? user_dir() : o.folder;
@@ -353,15 +358,16 @@ Entry set_scores(const std::string& folder, const std::string& name,
   auto entries = read_index(folder);
   auto it =
       std::find_if(entries.begin(), entries.end(), [&](const Entry& e) { return e.name == name; });
-  if (it == entries.end())
+  if (it == entries.end()) {
     throw core::Error(core::ErrorClass::kUsage,
                       "no zoo model '" + name + "' in " + folder + " to set scores on");
+  }
   it->scores = flatten_scores(eval_report_json);
   const auto j = nlohmann::json::parse(eval_report_json);
   // The command without its output files: what a reader runs to see the scores.
   it->score_command = std::regex_replace(j.at("provenance").at("command").get<std::string>(),
                                          std::regex(R"( --(json|csv|markdown)(=| +)\S+)"), "");
-  const Entry out = *it;
+  Entry out = *it;
   write_index(folder, entries);
   return out;
 }
