@@ -33,6 +33,7 @@ bl_info = {
 }
 
 _models = {}
+_fitting = {}  # zoo_models_for's answers
 
 
 def _import_infer(build_python=""):
@@ -68,7 +69,13 @@ def zoo_models_for(obj, build_python=""):
     if obj.animation_data is None or obj.animation_data.action is None:
         return []
     doc = action_to_curves(obj.animation_data.action, 24.0)
-    return aislib.zoo.matching_curves(json.dumps(doc))
+    # The panel asks on every redraw, and matching verifies every model's sha256: remember the
+    # answer per set of animated curves and zoo contents (the index alone is cheap to read).
+    key = (tuple(sorted({c["data_path"] for c in doc["fcurves"]})),
+           tuple((m["name"], m["sha256"]) for m in aislib.zoo.list()))
+    if key not in _fitting:
+        _fitting[key] = aislib.zoo.matching_curves(json.dumps(doc))
+    return _fitting[key]
 
 
 def _zoo_items(scene, context):
