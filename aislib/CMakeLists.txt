@@ -11,8 +11,10 @@ target_include_directories(aislib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 # The BLAS torch itself loads (Debian's alternative, OpenBLAS): the Bi-LSTM calls it directly.
 find_library(AISLIB_BLAS_LIBRARY NAMES libblas.so.3 blas REQUIRED)
+# oneDNN, which libtorch links too: its bf16 x bf16 -> f32 GEMM serves train.precision: bf16.
+find_library(AISLIB_DNNL_LIBRARY NAMES libdnnl.so.2 dnnl REQUIRED)
 target_link_libraries(aislib
-  PUBLIC ${TORCH_LIBRARIES} Threads::Threads ${AISLIB_BLAS_LIBRARY}
+  PUBLIC ${TORCH_LIBRARIES} Threads::Threads ${AISLIB_BLAS_LIBRARY} ${AISLIB_DNNL_LIBRARY}
   PRIVATE aislib_warnings yaml-cpp spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(aislib PRIVATE AISLIB_VERSION="${PROJECT_VERSION}")
 # The checkout's path only where it is read (git revision in run metadata): a definition on every

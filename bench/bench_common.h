@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "aislib/models/precision.h"
 #include "aislib/models/threaded_gemm.h"
 
 namespace bench {
@@ -98,9 +99,30 @@ struct GemmPeak {
   double torch_mm = 0, threaded = 0;
   double best() const { return std::max(torch_mm, threaded); }
 };
-inline GemmPeak gemm_peak_gflops(int64_t n = 2048, int reps = 6) {
+inline GemmPeak gemm_peak_gflops(int64_t n = 2048, int reps = 6,
+                                 aislib::models::Precision precision =
+                                     aislib::models::Precision::kFp32) {
   auto a = torch::randn({n, n}), b = torch::randn({n, n}), c = torch::empty({n, n});
   GemmPeak peak;
+  if (precision == aislib::models::Precision::kBf16) {
+    // The bf16 peak: oneDNN's bf16 x bf16 -> f32 GEMM on operands already in bf16 (as the fp32
+    // peak is BLAS on operands already in fp32), on torch's threads.
+    std::vector<uint16_t> ab(static_cast<size_t>(n * n)), bb(static_cast<size_t>(n * n));
+    aislib::models::round_to_bf16(a.data_ptr<float>(), ab.data(), n * n);
+    aislib::models::round_to_bf16(b.data_ptr<float>(), bb.data(), n * n);
+    auto run = [&] {
+      aislib::models::gemm_bf16(false, false, n, n, n, 1.0f, ab.data(), n, bb.data(), n, 0.0f,
+                                c.data_ptr<float>(), n);
+    };
+    run();  // warm-up
+    for (int i = 0; i < reps; ++i) {
+      const double t0 = now_s();
+      run();
+      peak.torch_mm = std::max(peak.torch_mm, 2.0 * n * n * n / (now_s() - t0) / 1e9);
+    }
+    peak.threaded = peak.torch_mm;
+    return peak;
+  }
   torch::mm_out(c, a, b);  // warm-up
   aislib::models::threaded_mm(a, b);
   for (int i = 0; i < reps; ++i) {

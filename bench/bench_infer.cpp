@@ -38,9 +38,15 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "torch intra-op threads (0: torch's default, all cores)");
   app.add_option("--shot-minutes", shot_minutes, "length of the shot at 24 fps");
   app.add_option("--shot-batch", shot_batch, "windows per forward pass on the shot");
+  std::string precision_name = "fp32";
+  app.add_option("--precision", precision_name, "GEMM precision (ais infer --precision)")
+      ->check(CLI::IsMember(aislib::models::precision_names()));
   CLI11_PARSE(app, argc, argv);
   core::tune_allocator();
   if (threads > 0) torch::set_num_threads(static_cast<int>(threads));
+  const auto precision =
+      aislib::models::resolve_precision(aislib::models::parse_precision(precision_name));
+  const aislib::models::PrecisionGuard precision_guard(precision);
 
   config::ModelConfig config;
   config.rig.rotations = 96;  // D = 96*6 + 6*3 + 2 = 596
@@ -53,7 +59,8 @@ int main(int argc, char** argv) {
   model->eval();
   torch::NoGradGuard no_grad;
   const std::string ctx =
-      fmt::format("threads={} frames={} D={}", torch::get_num_threads(), frames, d);
+      fmt::format("threads={} frames={} D={} precision={}", torch::get_num_threads(), frames, d,
+                  aislib::models::precision_name(precision));
 
   auto one = random_batch(schema, 1, frames);
   for (int i = 0; i < 3; ++i) model->forward(one);

@@ -59,6 +59,7 @@ int main(int argc, char** argv) {
   double hours = 0.1;
   std::string export_dir, trace_path;
   bool no_peak = false, torch_optimizer = false;
+  std::string precision_name = "fp32";
   app.add_option("--batch", batch, "windows per step");
   app.add_option("--frames", frames, "frames per window");
   app.add_option("--steps", steps, "timed steps")->check(CLI::PositiveNumber);
@@ -70,6 +71,9 @@ int main(int argc, char** argv) {
   app.add_option("--pose-dim", pose_dim, "approximate D of the generated rig");
   app.add_option("--export", export_dir, "write the prepared clips and DBA keys (.npy) and exit");
   app.add_flag("--no-peak", no_peak, "skip the GEMM peak measurement");
+  app.add_option("--precision", precision_name,
+                 "GEMM precision of the step (train.precision), and of the peak it is compared to")
+      ->check(CLI::IsMember(aislib::models::precision_names()));
   app.add_option("--trace", trace_path,
                  "write torch's op trace (chrome://tracing JSON) of the last warm-up step, which "
                  "is untimed; bench/trace_summary.py sums it up by op");
@@ -83,6 +87,9 @@ int main(int argc, char** argv) {
   core::tune_allocator();           // as the ais CLI does
   core::use_single_malloc_arena();  // as ais train does
   if (threads > 0) torch::set_num_threads(static_cast<int>(threads));
+  const auto precision =
+      models::resolve_precision(models::parse_precision(precision_name));
+  const models::PrecisionGuard precision_guard(precision);
 
   train::RunConfig config;
   config.data.source = "generated";
@@ -183,8 +190,9 @@ int main(int argc, char** argv) {
       static_cast<double>(batch), static_cast<double>(frames), static_cast<double>(d), 256, 2, 256);
   const double med = bench::median(step_s);
   const std::string ctx =
-      fmt::format("threads={} batch={} frames={} D={} load={:.2f}", torch::get_num_threads(), batch,
-                  frames, d, bench::load_average());
+      fmt::format("threads={} batch={} frames={} D={} precision={} load={:.2f}",
+                  torch::get_num_threads(), batch, frames, d, models::precision_name(precision),
+                  bench::load_average());
   bench::report("train_windows_per_s", static_cast<double>(batch * steps) / elapsed, "windows/s",
                 ctx + fmt::format(" steps={} data_wait_fraction={:.3f}", steps, wait / elapsed));
   bench::report("train_step_median_ms", 1e3 * med, "ms", ctx);
@@ -195,7 +203,7 @@ int main(int argc, char** argv) {
   const double achieved = flops.train_step() / med / 1e9;
   bench::report("train_step_gflops", achieved, "GFLOP/s", ctx);
   if (!no_peak) {
-    const auto gemm = bench::gemm_peak_gflops();
+    const auto gemm = bench::gemm_peak_gflops(2048, 6, precision);
     const double peak = gemm.best();
     bench::report("gemm_peak_gflops", peak, "GFLOP/s",
                   ctx + fmt::format(" n=2048 torch_mm={:.1f} threaded_mm={:.1f}", gemm.torch_mm,

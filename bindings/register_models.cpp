@@ -2,10 +2,12 @@
 // diagnostics, parameters as torch.nn.Parameter (the C++ tensors themselves), checkpoints.
 
 #include <filesystem>
+#include <memory>
 
 #include "aislib/config/reader.h"
 #include "aislib/models/builder.h"
 #include "aislib/models/checkpoint.h"
+#include "aislib/models/precision.h"
 #include "aislib/models/registry.h"
 #include "aislib/train/config.h"
 #include "aislib/zoo/zoo.h"
@@ -28,6 +30,12 @@ namespace {
 
 namespace models = aislib::models;
 namespace zoo = aislib::zoo;
+
+/// `with aislib.models.precision("bf16"):` sets this thread's GEMM precision for the block.
+struct PrecisionScope {
+  models::Precision requested;
+  std::vector<std::unique_ptr<models::PrecisionGuard>> guards;  // one per (nested) __enter__
+};
 
 /// The `model` section of a document (or the whole document when it has no `model` key).
 config::ModelConfig read_model(const config::Document& doc) {
@@ -302,6 +310,42 @@ void register_models(py::module_& root) {
       py::arg("metadata") = py::none(),
       "Writes the CLI's checkpoint format (readable by `ais eval --model PATH`). normalizer and "
       "metadata default to the model's.");
+  m.def("bf16_supported", &models::bf16_supported,
+        "Whether bf16 GEMMs run natively here: the CPU reports avx512_bf16 and "
+        "AISLIB_DISABLE_BF16 is unset or 0.");
+  m.def(
+      "resolve_precision",
+      [](const std::string& name) {
+        return models::precision_name(models::resolve_precision(models::parse_precision(name)));
+      },
+      py::arg("name"),
+      "The precision a request for `name` ('fp32' | 'bf16') gets here: 'bf16' falls back to "
+      "'fp32', with a logged warning, where bf16_supported() is false. ValueError on an unknown "
+      "name.");
+  m.def(
+      "gemm_precision", []() { return models::precision_name(models::gemm_precision()); },
+      "This thread's GEMM precision for model calls: 'fp32' unless inside `precision('bf16')`.");
+  py::class_<PrecisionScope>(
+      m, "precision",
+      "Context manager: the models' GEMMs in this thread run in `name` ('fp32' | 'bf16': bf16 "
+      "operands, fp32 accumulation, weights, cell state and outputs) inside the block; bf16 "
+      "falls back to fp32 with a warning where bf16_supported() is false. A forward pass run "
+      "inside keeps its precision for its backward. Tensors in and out stay float32.\n\n"
+      "    with aislib.models.precision('bf16') as p:   # p: the precision it got\n"
+      "        out = model(batch)")
+      .def(py::init([](const std::string& name) {
+             return PrecisionScope{models::parse_precision(name), {}};
+           }),
+           py::arg("name"))
+      .def("__enter__",
+           [](PrecisionScope& s) {
+             const auto p = models::resolve_precision(s.requested);
+             s.guards.push_back(std::make_unique<models::PrecisionGuard>(p));
+             return models::precision_name(p);
+           })
+      .def("__exit__", [](PrecisionScope& s, const py::args&) {
+        if (!s.guards.empty()) s.guards.pop_back();
+      });
   m.def("encoder_names", []() { return models::encoder_registry().names(); });
   m.def("head_names", []() { return models::head_registry().names(); });
 }

@@ -25,6 +25,7 @@
 #include "aislib/eval/lafan1.h"
 #include "aislib/rig/clip.h"
 #include "aislib/models/checkpoint.h"
+#include "aislib/models/precision.h"
 #include "aislib/schedules/eval_sets.h"
 #include "aislib/zoo/zoo.h"
 #include "commands.h"
@@ -35,6 +36,7 @@ namespace {
 using aislib::core::Error;
 using aislib::core::ErrorClass;
 namespace eval = aislib::eval;
+namespace models = aislib::models;
 namespace rig = aislib::rig;
 namespace data = aislib::data;
 
@@ -51,6 +53,7 @@ struct EvalArgs {
   uint64_t rand_seed = 1234;    ///< the experiment runner's default (train::EvalConfig::seed)
   int64_t batch_size = 32;
   int threads = 0;
+  std::string precision = "fp32";
   std::vector<int64_t> gaps{5, 15, 30, 45};
   std::string json_path;
   std::string csv_path;
@@ -263,8 +266,10 @@ void print_lafan1_table(const std::string& label, const eval::Lafan1Benchmark& b
 void run_eval(const EvalArgs& args) {
   const auto started = std::chrono::steady_clock::now();
   auto provenance = aislib::core::start_provenance(command_line());
+  const auto precision = models::resolve_precision(models::parse_precision(args.precision));
+  const models::PrecisionGuard precision_guard(precision);
   const auto subject = make_subject(args.model);
-  nlohmann::json report = {{"model", subject.label}};
+  nlohmann::json report = {{"model", subject.label}, {"precision", models::precision_name(precision)}};
   std::vector<std::string> csv{"set,metric,gap,value"};
   // The markdown tables, as the documentation quotes them.
   std::string md;
@@ -427,6 +432,11 @@ void register_eval(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--batch", args->batch_size, "Sequences per batch")->capture_default_str();
   cmd->add_option("--threads", args->threads, "Torch threads (0 = all cores)")
+      ->capture_default_str();
+  cmd->add_option("--precision", args->precision,
+                  "GEMM precision of the model: fp32, or bf16 operands with fp32 accumulation "
+                  "(falls back to fp32, with a warning, on CPUs without avx512_bf16)")
+      ->check(CLI::IsMember(models::precision_names()))
       ->capture_default_str();
   cmd->add_option("--gaps", args->gaps, "lafan1: transition lengths")
       ->delimiter(',')

@@ -14,6 +14,7 @@
 #include "aislib/infer/inbetween.h"
 #include "aislib/io/bvh.h"
 #include "aislib/io/curves.h"
+#include "aislib/models/precision.h"
 #include "aislib/rig/clip.h"
 #include "commands.h"
 #include "infer_input.h"
@@ -26,6 +27,7 @@ namespace {
 using aislib::core::Error;
 using aislib::core::ErrorClass;
 namespace infer = aislib::infer;
+namespace models = aislib::models;
 namespace io = aislib::io;
 namespace rig = aislib::rig;
 
@@ -42,10 +44,13 @@ struct InferArgs {
   bool keys_only = false;
   double beta_threshold = 0.5;
   std::string linear_unit;
+  std::string precision = "fp32";
 };
 
 void run_infer(const InferArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
+  const models::PrecisionGuard precision(
+      models::resolve_precision(models::parse_precision(a.precision)));
   auto model = load_model(a.input);
   auto in = load_infer_input(a.input, model);
   auto result = model.infer(in.clip, in.keys);
@@ -120,6 +125,11 @@ void register_infer(CLI::App& app) {
                   "keys-only threshold on the mean beta (default 0.5)");
   cmd->add_option("--linear-unit", args->linear_unit,
                   ".anim linearUnit (default cm for BVH, m for Blender curves)");
+  cmd->add_option("--precision", args->precision,
+                  "GEMM precision: fp32, or bf16 operands with fp32 accumulation (falls back to "
+                  "fp32, with a warning, on CPUs without avx512_bf16)")
+      ->check(CLI::IsMember(models::precision_names()))
+      ->capture_default_str();
   cmd->callback([args] { run_infer(*args); });
 }
 

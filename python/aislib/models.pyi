@@ -146,6 +146,12 @@ class ModelOutput:
     def p_synth(self) -> torch.Tensor:
         ...
 
+def bf16_supported() -> bool:
+    """
+    Whether bf16 GEMMs run natively here: the CPU reports avx512_bf16 and AISLIB_DISABLE_BF16 is unset or 0.
+    """
+    ...
+
 def build_model(config: object, schema: Optional[aislib.rig.RigSchema] = ..., overrides: object = ...) -> aislib.models.Model:
     """
     A model from a dict (the `model` section, or a whole config with a `model` key), a YAML/JSON string or a YAML file path, through the CLI's factory (same keys, defaults and checks; aislib.ConfigError lists every problem). The rig is `schema` when given, else the config's model.rig. overrides: {'head.name': 'direct'} or ['a.b=value'] applied to the document first (paths as in the document, e.g. model.head.name for a full config).
@@ -155,12 +161,34 @@ def build_model(config: object, schema: Optional[aislib.rig.RigSchema] = ..., ov
 def encoder_names() -> List[str]:
     ...
 
+def gemm_precision() -> str:
+    """
+    This thread's GEMM precision for model calls: 'fp32' unless inside `precision('bf16')`.
+    """
+    ...
+
 def head_names() -> List[str]:
     ...
 
 def load_checkpoint(path: str) -> aislib.models.Model:
     """
     The model of a checkpoint file (the CLI's format) or of zoo:NAME (verified against the zoo's sha256), in eval mode, with its rig, normaliser and metadata.
+    """
+    ...
+
+class precision:
+    """
+    Context manager: the models' GEMMs in this thread run in `name` ('fp32' | 'bf16': bf16 operands, fp32 accumulation, weights, cell state and outputs) inside the block; bf16 falls back to fp32 with a warning where bf16_supported() is false. A forward pass run inside keeps its precision for its backward. Tensors in and out stay float32.
+
+        with aislib.models.precision('bf16') as p:   # p: the precision it got
+            out = model(batch)
+    """
+    def __init__(self, name: str) -> None:
+        ...
+
+def resolve_precision(name: str) -> str:
+    """
+    The precision a request for `name` ('fp32' | 'bf16') gets here: 'bf16' falls back to 'fp32', with a logged warning, where bf16_supported() is false. ValueError on an unknown name.
     """
     ...
 

@@ -22,6 +22,7 @@
 #include "aislib/schedules/eval_sets.h"
 #include "aislib/io/curves.h"
 #include "aislib/models/checkpoint.h"
+#include "aislib/models/precision.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/train/config.h"
 #include "aislib/train/experiment.h"
@@ -689,4 +690,44 @@ TEST_CASE("clear_gradients drops the gradients, and a parameter without one is n
   adam->step();
   CHECK(torch::equal(p[2], before));
   CHECK_FALSE(torch::equal(p[0], optimizer_params(5)[0]));
+}
+
+TEST_CASE("train.precision: the run records the precision it trained in; bf16 without native "
+          "support trains in fp32",
+          "[train][precision]") {
+  std::vector<rig::Clip> clips;
+  for (int i = 0; i < 4; ++i) clips.push_back(prop_clip("clip" + std::to_string(i), 60, i, false));
+  auto data = train::prepare_data(std::move(clips), 0.0, "clip3", 0.0, 0, 32);
+  const auto dir = train_temp_dir("precision");
+  const std::string text =
+      "name: precision\n"
+      "data: {window: 32, eval_window: 32, eval_stride: 32}\n"
+      "model:\n  encoder: {name: bilstm, bilstm: {layers: 1, hidden: 8}}\n"
+      "  head: {name: ais, mlp: {depth: 1}}\n"
+      "schedule: {name: production}\n"
+      "train: {steps: 2, batch_size: 4, val_every: 2, log_every: 2, threads: 1, workers: 1,\n"
+      "        precision: bf16}\n";
+  auto trained_in = [&](const std::string& run) {
+    train::TrainerOptions options;
+    options.run_dir = dir + "/" + run;
+    options.quiet = true;
+    const auto result =
+        train::train(train::read_run_config(config::Document::from_string(text)), data, options);
+    REQUIRE(result.finished);
+    const auto meta = nlohmann::json::parse(core::read_text_file(dir + "/" + run + "/meta.json"));
+    const auto config =
+        nlohmann::json::parse(core::read_text_file(dir + "/" + run + "/config.json"));
+    CHECK(config["train"]["precision"] == "bf16");  // the request, as configured
+    return meta["precision"].get<std::string>();
+  };
+  {
+    struct Disabled {  // unset again even when a REQUIRE fails
+      Disabled() { ::setenv("AISLIB_DISABLE_BF16", "1", 1); }
+      ~Disabled() { ::unsetenv("AISLIB_DISABLE_BF16"); }
+      Disabled(const Disabled&) = delete;
+      Disabled& operator=(const Disabled&) = delete;
+    } disabled;
+    CHECK(trained_in("forced_fp32") == "fp32");
+  }
+  CHECK(trained_in("native") == (models::bf16_supported() ? "bf16" : "fp32"));
 }

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "aislib/models/precision.h"
 #include "aislib/models/threaded_gemm.h"
 #include "vector_math.h"
 
@@ -178,43 +179,70 @@ void panel_gemm(const float* panels, const float* x, float* out, int64_t batch, 
 // Whether the recurrent products take the panel kernels (else BLAS on W_hh itself).
 bool use_panels(int64_t batch, int64_t hidden) { return batch >= 2 && hidden % 8 == 0; }
 
-// W_hh [4H, H] packed for the forward product (M = W_hh^T [H, 4H]) or for the backward one
-// (M = W_hh); empty where the step takes BLAS.
-std::vector<float> recurrent_panels(const float* w, int64_t batch, int64_t hidden, bool backward) {
-  if (!use_panels(batch, hidden)) return {};
-  return backward ? pack_panels(w, 4 * hidden, hidden, hidden, 1)
-                  : pack_panels(w, hidden, 4 * hidden, 1, hidden);
-}
+// One direction's W_hh [4H, H] (torch's weight_hh, row-major) as the step products read it: fp32
+// as is plus its column panels for the forward product (M = W_hh^T [H, 4H]) or the backward one
+// (M = W_hh) where those take the panel kernels; or, in bf16, a bf16 copy of W_hh and a bf16
+// buffer for the step's left operand (h_{t-1} forward, the gate grads backward).
+class RecurrentWeights {
+ public:
+  RecurrentWeights(const float* w, int64_t batch, int64_t hidden, bool backward, bool bf16)
+      : w_(w), batch_(batch), hidden_(hidden) {
+    if (bf16) {
+      w_bf16_.resize(static_cast<size_t>(4 * hidden * hidden));
+      round_to_bf16(w, w_bf16_.data(), 4 * hidden * hidden);
+      operand_.resize(static_cast<size_t>(batch * 4 * hidden));
+    } else if (use_panels(batch, hidden)) {
+      panels_ = backward ? pack_panels(w, 4 * hidden, hidden, hidden, 1)
+                         : pack_panels(w, hidden, 4 * hidden, 1, hidden);
+    }
+  }
 
-// out[B, 4H] += h[B, H] W^T, with W [4H, H] row-major (torch's weight_hh).
-void recurrent_gemm(const float* w, const std::vector<float>& panels, const float* h, float* out,
-                    int64_t batch, int64_t hidden) {
-  if (use_panels(batch, hidden)) {
-    return panel_gemm(panels.data(), h, out, batch, hidden, 4 * hidden, /*accumulate=*/true);
+  // out[B, 4H] += h[B, H] W^T.
+  void forward(const float* h, float* out) {
+    const int64_t hidden = hidden_, batch = batch_;
+    if (!w_bf16_.empty()) {
+      round_to_bf16(h, operand_.data(), batch * hidden);
+      return gemm_bf16(false, true, batch, 4 * hidden, hidden, 1.0f, operand_.data(), hidden,
+                       w_bf16_.data(), hidden, 1.0f, out, 4 * hidden);
+    }
+    if (!panels_.empty()) {
+      return panel_gemm(panels_.data(), h, out, batch, hidden, 4 * hidden, /*accumulate=*/true);
+    }
+    const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
+    const float alpha = 1.0f, beta = 1.0f;
+    if (b == 1) {
+      sgemv_("T", &k, &m, &alpha, w_, &k, h, &one, &beta, out, &one);
+    } else {
+      sgemm_("T", "N", &m, &b, &k, &alpha, w_, &k, h, &k, &beta, out, &m);
+    }
   }
-  const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
-  const float alpha = 1.0f, beta = 1.0f;
-  if (b == 1) {
-    sgemv_("T", &k, &m, &alpha, w, &k, h, &one, &beta, out, &one);
-  } else {
-    sgemm_("T", "N", &m, &b, &k, &alpha, w, &k, h, &k, &beta, out, &m);
-  }
-}
 
-// out[B, H] = g[B, 4H] W, with W [4H, H] row-major: the recurrent part of dh_{t-1}.
-void recurrent_gemm_backward(const float* w, const std::vector<float>& panels, const float* g,
-                             float* out, int64_t batch, int64_t hidden) {
-  if (use_panels(batch, hidden)) {
-    return panel_gemm(panels.data(), g, out, batch, 4 * hidden, hidden, /*accumulate=*/false);
+  // out[B, H] = g[B, 4H] W: the recurrent part of dh_{t-1}.
+  void backward(const float* g, float* out) {
+    const int64_t hidden = hidden_, batch = batch_;
+    if (!w_bf16_.empty()) {
+      round_to_bf16(g, operand_.data(), batch * 4 * hidden);
+      return gemm_bf16(false, false, batch, hidden, 4 * hidden, 1.0f, operand_.data(),
+                       4 * hidden, w_bf16_.data(), hidden, 0.0f, out, hidden);
+    }
+    if (!panels_.empty()) {
+      return panel_gemm(panels_.data(), g, out, batch, 4 * hidden, hidden, /*accumulate=*/false);
+    }
+    const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
+    const float alpha = 1.0f, beta = 0.0f;
+    if (b == 1) {
+      sgemv_("N", &k, &m, &alpha, w_, &k, g, &one, &beta, out, &one);
+    } else {
+      sgemm_("N", "N", &k, &b, &m, &alpha, w_, &k, g, &m, &beta, out, &k);
+    }
   }
-  const int b = static_cast<int>(batch), k = static_cast<int>(hidden), m = 4 * k, one = 1;
-  const float alpha = 1.0f, beta = 0.0f;
-  if (b == 1) {
-    sgemv_("N", &k, &m, &alpha, w, &k, g, &one, &beta, out, &one);
-  } else {
-    sgemm_("N", "N", &k, &b, &m, &alpha, w, &k, g, &m, &beta, out, &k);
-  }
-}
+
+ private:
+  const float* w_;
+  int64_t batch_, hidden_;
+  std::vector<float> panels_;
+  std::vector<uint16_t> w_bf16_, operand_;
+};
 
 // The elementwise part of one step for one batch row (torch's LSTM cell, gate order i, f, g, o):
 //   i, f, o = sigmoid, g = tanh;  c_t = f c_{t-1} + i g;  h_t = o tanh(c_t).
@@ -380,6 +408,9 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
                                const Tensor& b_hh_f, const Tensor& w_ih_b, const Tensor& w_hh_b,
                                const Tensor& b_ih_b, const Tensor& b_hh_b) {
     const int64_t B = x.size(0), N = x.size(1), I = x.size(2), H = w_hh_f.size(1);
+    // The precision is the caller thread's (the direction threads below do not inherit it).
+    const bool bf16 = gemm_precision() == Precision::kBf16;
+    ctx->saved_data["bf16"] = bf16;
     // Each direction's input frames in its own time order, time-major: [2, N, B, I]. The input
     // projections then write straight into the gate buffer (permuting rows commutes with the
     // GEMM, and x is a quarter of the projections' width).
@@ -399,8 +430,7 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     auto c = torch::zeros({2, N + 1, B, H}, x.options());
     auto tanh_c = torch::empty({2, N, B, H}, x.options());
     for_both_directions([&](int64_t d) {
-      const float* w = w_hh[d].data_ptr<float>();
-      const auto panels = recurrent_panels(w, B, H, /*backward=*/false);
+      RecurrentWeights w(w_hh[d].data_ptr<float>(), B, H, /*backward=*/false, bf16);
       float* g = gates[d].data_ptr<float>();
       float* hd = h[d].data_ptr<float>();
       float* cd = c[d].data_ptr<float>();
@@ -408,7 +438,7 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
       const int64_t gate_step = B * 4 * H, state_step = B * H;
       for (int64_t t = 0; t < N; ++t) {
         float* g_t = g + t * gate_step;
-        recurrent_gemm(w, panels, hd + t * state_step, g_t, B, H);
+        w.forward(hd + t * state_step, g_t);
         cell_activations(g_t, cd + t * state_step, cd + (t + 1) * state_step, td + t * state_step,
                          hd + (t + 1) * state_step, B, H);
       }
@@ -419,6 +449,8 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
   }
 
   static variable_list backward(AutogradContext* ctx, variable_list grad_outputs) {
+    const bool bf16 = ctx->saved_data["bf16"].toBool();
+    const PrecisionGuard precision(bf16 ? Precision::kBf16 : Precision::kFp32);
     auto saved = ctx->get_saved_variables();
     const auto &x_dirs = saved[0], &rev = saved[1], &w_ih_f = saved[2], &w_ih_b = saved[3],
                &w_hh = saved[4], &gates = saved[5], &h = saved[6], &c = saved[7],
@@ -436,15 +468,14 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
       const float* tc = tanh_c[d].data_ptr<float>();
       const float* cd = c[d].data_ptr<float>();
       const float* dho = dh_out[d].data_ptr<float>();
-      const float* w = w_hh[d].data_ptr<float>();
-      const auto panels = recurrent_panels(w, B, H, /*backward=*/true);
+      RecurrentWeights w(w_hh[d].data_ptr<float>(), B, H, /*backward=*/true, bf16);
       float* dg = dgates[d].data_ptr<float>();
       const int64_t gate_step = B * 4 * H, state_step = B * H;
       for (int64_t t = N - 1; t >= 0; --t) {
         float* dg_t = dg + t * gate_step;
         cell_backward(g + t * gate_step, tc + t * state_step, cd + t * state_step,
                       dho + t * state_step, dh_rec.data(), dc.data(), dg_t, B, H);
-        recurrent_gemm_backward(w, panels, dg_t, dh_rec.data(), B, H);  // dh_{t-1}
+        w.backward(dg_t, dh_rec.data());  // dh_{t-1}
       }
     });
     // Weight grads over all frames at once.
@@ -452,7 +483,11 @@ class BiLstmLayerFunction : public torch::autograd::Function<BiLstmLayerFunction
     auto d_w_hh = torch::empty({2, 4 * H, H}, dy.options());
     for_both_directions([&](int64_t d) {
       auto out = d_w_hh[d];
-      at::mm_out(out, dgates[d].view({N * B, 4 * H}).t(), h_prev[d]);
+      if (bf16) {
+        bf16_mm_out(out, dgates[d].view({N * B, 4 * H}).t(), h_prev[d]);
+      } else {
+        at::mm_out(out, dgates[d].view({N * B, 4 * H}).t(), h_prev[d]);
+      }
     });
     auto d_bias = dgates.sum({1, 2});  // [2, 4H]
     // The input projections' grads per direction, in the direction's frame order (x_f, x_b).

@@ -5,8 +5,43 @@
 #include <torch/nn/functional/linear.h>
 
 #include <algorithm>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+#include "aislib/models/precision.h"
+
+// oneDNN's C API GEMM (libdnnl.so.2, which libtorch itself links; Debian ships no headers).
+// Row-major; returns dnnl_status_t, 0 = success.
+extern "C" int dnnl_gemm_bf16bf16f32(char transa, char transb, int64_t m, int64_t n, int64_t k,
+                                     float alpha, const uint16_t* a, int64_t lda,
+                                     const uint16_t* b, int64_t ldb, float beta, float* c,
+                                     int64_t ldc);
 
 namespace aislib::models {
+
+void round_to_bf16(const float* x, uint16_t* out, int64_t n) {
+  for (int64_t i = 0; i < n; ++i) {
+    uint32_t bits = 0;
+    std::memcpy(&bits, x + i, sizeof bits);
+    const uint32_t rounded = (bits + 0x7fffU + ((bits >> 16) & 1U)) >> 16;
+    const bool nan = (bits & 0x7fffffffU) > 0x7f800000U;
+    out[i] = static_cast<uint16_t>(nan ? ((bits >> 16) | 0x40U) : rounded);
+  }
+}
+
+void gemm_bf16(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, float alpha,
+               const uint16_t* a, int64_t lda, const uint16_t* b, int64_t ldb, float beta,
+               float* c, int64_t ldc) {
+  const int status = dnnl_gemm_bf16bf16f32(trans_a ? 'T' : 'N', trans_b ? 'T' : 'N', m, n, k,
+                                           alpha, a, lda, b, ldb, beta, c, ldc);
+  if (status != 0) {
+    throw std::runtime_error("oneDNN bf16 GEMM failed (dnnl_status_t " + std::to_string(status) +
+                             ") for [" + std::to_string(m) + ", " + std::to_string(k) + "] x [" +
+                             std::to_string(k) + ", " + std::to_string(n) + "]");
+  }
+}
+
 namespace {
 
 using torch::Tensor;
@@ -26,9 +61,61 @@ bool worth_splitting(const Tensor& a, const Tensor& b) {
   return a.size(0) >= 2 * kRowAlign && macs >= kMinSplitMacs;
 }
 
+// A bf16 copy of a float matrix as a GEMM operand: its data, whether it is stored transposed,
+// and its leading dimension. Row-major and transposed views keep their layout (no copy of x).
+struct Bf16Operand {
+  Tensor data;
+  bool trans = false;
+  int64_t ld = 0;
+};
+
+Bf16Operand bf16_operand(const Tensor& x) {
+  const int64_t rows = x.size(0), cols = x.size(1);
+  if (x.stride(1) == 1 && x.stride(0) >= std::max<int64_t>(1, cols)) {
+    auto b = x.to(at::kBFloat16);  // preserves the strides of a dense matrix
+    if (b.stride(1) == 1) return {b, false, std::max<int64_t>(b.stride(0), cols)};
+  }
+  if (x.stride(0) == 1 && x.stride(1) >= std::max<int64_t>(1, rows)) {
+    auto b = x.to(at::kBFloat16);
+    if (b.stride(0) == 1) return {b, true, std::max<int64_t>(b.stride(1), rows)};
+  }
+  return {x.contiguous().to(at::kBFloat16), false, cols};
+}
+
+bool takes_bf16(const Tensor& a, const Tensor& b) {
+  return gemm_precision() == Precision::kBf16 && a.device().is_cpu() &&
+         a.scalar_type() == at::kFloat && b.scalar_type() == at::kFloat;
+}
+
 }  // namespace
 
+void bf16_mm_out(Tensor& out, const Tensor& a, const Tensor& b, const Tensor& bias) {
+  const int64_t m = a.size(0), k = a.size(1), n = b.size(1);
+  if (out.stride(1) != 1 || out.stride(0) < n) {
+    auto tmp = torch::empty({m, n}, out.options());
+    bf16_mm_out(tmp, a, b, bias);
+    out.copy_(tmp);
+    return;
+  }
+  float beta = 0.0f;
+  if (bias.defined()) {
+    out.copy_(bias.expand({m, n}));
+    beta = 1.0f;
+  }
+  if (m == 0 || n == 0) return;
+  if (k == 0) {
+    if (!bias.defined()) out.zero_();
+    return;
+  }
+  const auto oa = bf16_operand(a), ob = bf16_operand(b);
+  gemm_bf16(oa.trans, ob.trans, m, n, k, 1.0f,
+            reinterpret_cast<const uint16_t*>(oa.data.data_ptr<at::BFloat16>()), oa.ld,
+            reinterpret_cast<const uint16_t*>(ob.data.data_ptr<at::BFloat16>()), ob.ld, beta,
+            out.data_ptr<float>(), out.stride(0));
+}
+
 void threaded_mm_out(Tensor& out, const Tensor& a, const Tensor& b, const Tensor& bias) {
+  if (takes_bf16(a, b)) return bf16_mm_out(out, a, b, bias);
   if (!worth_splitting(a, b)) {
     if (bias.defined()) {
       at::addmm_out(out, bias, a, b);
@@ -66,6 +153,7 @@ class ThreadedLinear : public torch::autograd::Function<ThreadedLinear> {
  public:
   // No bias: an empty tensor (autograd functions take no undefined inputs).
   static variable_list forward(AutogradContext* ctx, Tensor x, Tensor weight, Tensor bias) {
+    ctx->saved_data["bf16"] = gemm_precision() == Precision::kBf16;
     auto x2 = x.reshape({-1, x.size(-1)});
     ctx->save_for_backward({x2, weight});
     const bool has_bias = bias.numel() > 0;
@@ -77,6 +165,8 @@ class ThreadedLinear : public torch::autograd::Function<ThreadedLinear> {
   }
 
   static variable_list backward(AutogradContext* ctx, variable_list grad_outputs) {
+    const PrecisionGuard precision(ctx->saved_data["bf16"].toBool() ? Precision::kBf16
+                                                                    : Precision::kFp32);
     auto saved = ctx->get_saved_variables();
     const auto &x2 = saved[0], &weight = saved[1];
     auto dy = grad_outputs[0].reshape({-1, weight.size(0)});
@@ -95,7 +185,8 @@ class ThreadedLinear : public torch::autograd::Function<ThreadedLinear> {
 }  // namespace
 
 Tensor linear(const Tensor& x, const Tensor& weight, const Tensor& bias) {
-  if (!x.device().is_cpu() || x.scalar_type() != at::kFloat || at::get_num_threads() < 2) {
+  if (!x.device().is_cpu() || x.scalar_type() != at::kFloat ||
+      (at::get_num_threads() < 2 && gemm_precision() == Precision::kFp32)) {
     return torch::nn::functional::linear(x, weight, bias);
   }
   return ThreadedLinear::apply(x, weight,

@@ -10,6 +10,7 @@
 #include "aislib/config/paths.h"
 #include "aislib/core/error.h"
 #include "aislib/models/builder.h"
+#include "aislib/models/precision.h"
 
 namespace fs = std::filesystem;
 
@@ -94,6 +95,7 @@ TrainConfig read_train(Section s) {
   c.workers = s.integer("workers", c.workers, Bounds<int64_t>::between(1, 64));
   c.prefetch = s.integer("prefetch", c.prefetch, Bounds<int64_t>::between(1, 256));
   c.threads = s.integer("threads", c.threads, Bounds<int64_t>::between(0, 1024));
+  c.precision = s.choice("precision", c.precision, models::precision_names(), "precision");
   s.finish();
   return c;
 }
@@ -334,7 +336,8 @@ nlohmann::json to_json(const RunConfig& c) {
                           {"seed", c.train.seed},
                           {"workers", c.train.workers},
                           {"prefetch", c.train.prefetch},
-                          {"threads", c.train.threads}};
+                          {"threads", c.train.threads},
+                          {"precision", c.train.precision}};
   nlohmann::json eval = {{"sets", c.eval.sets},
                          {"lafan1_folder", c.eval.lafan1_folder},
                          {"rand_ratio", c.eval.rand_ratio},

@@ -25,6 +25,7 @@
 #include "aislib/eval/metrics.h"
 #include "aislib/infer/plot.h"
 #include "aislib/models/checkpoint.h"
+#include "aislib/models/precision.h"
 #include "aislib/schedules/eval_sets.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/train/trainer.h"
@@ -700,7 +701,9 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
       write_run_provenance(dir, result.provenance, seconds_since(train_start));
     }
     origins.push_back(read_run_origin(dir, trained_here.count(dir) == 0));
-    // 2. Evaluate (cached in the run directory).
+    // 2. Evaluate (cached in the run directory), in the precision the run trained in.
+    const models::PrecisionGuard eval_precision(
+        models::resolve_precision(models::parse_precision(cfg.train.precision)));
     const std::string eval_path = dir + "/eval.json";
     nlohmann::json ev;
     if (fs::exists(eval_path)) {

@@ -26,6 +26,7 @@
 #include "aislib/eval/metrics.h"
 #include "aislib/models/builder.h"
 #include "aislib/models/checkpoint.h"
+#include "aislib/models/precision.h"
 #include "aislib/schedules/eval_sets.h"
 #include "aislib/schedules/registry.h"
 #include "aislib/train/distributed.h"
@@ -354,6 +355,7 @@ void write_run_metadata(const std::string& run_dir, const RunConfig& config,
       {"torch_version",
        fmt::format("{}.{}.{}", TORCH_VERSION_MAJOR, TORCH_VERSION_MINOR, TORCH_VERSION_PATCH)},
       {"threads", torch::get_num_threads()},
+      {"precision", models::precision_name(models::gemm_precision())},
       {"hardware_concurrency", std::thread::hardware_concurrency()},
       {"host", host},
       {"started", static_cast<int64_t>(std::chrono::duration_cast<std::chrono::seconds>(
@@ -376,6 +378,9 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
   std::optional<core::RunLock> run_lock;
   if (writer) run_lock.emplace(dir);
   core::use_threads(static_cast<int>(tc.threads));
+  // Training, validation and checkpoints all run in the resolved precision (meta.json says which).
+  const models::PrecisionGuard precision(
+      models::resolve_precision(models::parse_precision(tc.precision)));
 
   torch::manual_seed(tc.seed);
   auto model = models::build_model(config.model, data.schema, &data.normalizer);

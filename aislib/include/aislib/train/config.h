@@ -98,6 +98,10 @@ struct TrainConfig {
   int64_t workers = 2;                ///< background data-preparation threads
   int64_t prefetch = 4;               ///< batches prepared ahead
   int64_t threads = 0;                ///< torch intra-op threads; 0 = all cores
+  /// GEMM precision of training, validation and the run's test evaluation (models/precision.h):
+  /// fp32, or bf16 operands with fp32 accumulation, master weights, optimiser state, cell state
+  /// and loss. bf16 falls back to fp32, with a warning, on CPUs without avx512_bf16.
+  std::string precision = "fp32";
 };
 
 struct EvalConfig {
