@@ -17,7 +17,7 @@ WARMUP=${WARMUP:-2}
 THREADS=${THREADS:-2}
 export OPENBLAS_NUM_THREADS=1
 here=$(cd "$(dirname "$0")/.." && pwd)
-revision="$(git -C "$here" rev-parse HEAD)$([ -n "$(git -C "$here" status --porcelain -uno)" ] && echo -dirty)"
+revision="$(git -C "$here" rev-parse HEAD)$([ -n "$(git -C "$here" status --porcelain -uno)" ] && echo -dirty || true)"
 
 value() {  # value NAME < lines: the value= of the BENCH line NAME
   awk -v n="$1" '$1 == "BENCH" && $2 == n { sub("value=", "", $3); print $3 }'

@@ -1,0 +1,118 @@
+#!/usr/bin/env python3
+"""fp32 against bf16 training (issue 23): the scores of two `ais run` sweeps of one experiment that
+differ only in train.precision, seed by seed, and whether each bf16 score lies within the fp32
+seeds' spread.
+
+    scripts/precision_quality.py --fp32 runs/precision/fp32/lafan1/quick \
+        --bf16 runs/precision/bf16/lafan1/quick --out results/precision_quality_lafan1.md
+
+Each folder holds VARIANT/seedN/{eval.json,provenance.json,meta.json}, as `ais run` writes them.
+A score is *within* when the bf16 seeds' mean lies in [min, max] of the fp32 seeds' values; the
+table also gives the difference of the means over its standard error (Welch), so that a mean just
+outside a narrow range can be told from a real shift.
+"""
+import argparse
+import json
+import math
+import os
+import statistics
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from script_provenance import write_markdown  # noqa: E402
+
+
+def scores(eval_json):
+    """{(set, metric): value} of one run's eval.json: STL1/NPSS per keyframe set, and
+    L2P/L2Q/NPSS per LaFAN1 gap."""
+    out = {}
+    for name, value in eval_json.items():
+        if name == "lafan1":
+            for g in value:
+                for m in ("l2p", "l2q", "npss"):
+                    out[(f"gap {g['gap']}", m)] = g[m]
+        elif isinstance(value, dict) and "stl1" in value:
+            out[(name, "stl1")] = value["stl1"]
+    return out
+
+
+def read_sweep(root):
+    """{variant: [(seed, scores, train seconds, precision)]}."""
+    sweep = {}
+    for variant in sorted(os.listdir(root)):
+        vdir = os.path.join(root, variant)
+        if not os.path.isdir(vdir):
+            continue
+        for seed_dir in sorted(os.listdir(vdir)):
+            run = os.path.join(vdir, seed_dir)
+            path = os.path.join(run, "eval.json")
+            if not os.path.exists(path):
+                continue
+            with open(path) as f:
+                ev = json.load(f)
+            seconds, precision = float("nan"), "?"
+            if os.path.exists(os.path.join(run, "provenance.json")):
+                with open(os.path.join(run, "provenance.json")) as f:
+                    seconds = json.load(f).get("train_wall_seconds", float("nan"))
+            if os.path.exists(os.path.join(run, "meta.json")):
+                with open(os.path.join(run, "meta.json")) as f:
+                    precision = json.load(f).get("precision", "fp32 (not recorded)")
+            sweep.setdefault(variant, []).append((seed_dir, scores(ev), seconds, precision))
+    return sweep
+
+
+def fmt(v):
+    return f"{v:.4f}" if abs(v) < 1 else f"{v:.3f}"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--fp32", required=True, help="the fp32 sweep's EXPERIMENT/SCALE run folder")
+    ap.add_argument("--bf16", required=True, help="the bf16 sweep's EXPERIMENT/SCALE run folder")
+    ap.add_argument("--out", required=True, help="markdown file to write")
+    ap.add_argument("--title", default="fp32 against bf16 training")
+    a = ap.parse_args()
+    fp32, bf16 = read_sweep(a.fp32), read_sweep(a.bf16)
+    variants = [v for v in fp32 if v in bf16]
+    if not variants:
+        sys.exit(f"no variant has finished runs in both {a.fp32} and {a.bf16}")
+
+    lines = [f"fp32 runs: `{a.fp32}`; bf16 runs: `{a.bf16}`.", "",
+             "| variant | set | metric | fp32 mean ± std | fp32 range | bf16 mean ± std | bf16 − fp32 | (bf16 − fp32) / se | within the fp32 range |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    within = total = 0
+    outside = []
+    for v in variants:
+        keys = sorted(set.intersection(*(set(r[1]) for r in fp32[v] + bf16[v])),
+                      key=lambda k: (k[0], k[1]))
+        for k in keys:
+            x = [r[1][k] for r in fp32[v]]
+            y = [r[1][k] for r in bf16[v]]
+            mx, my = statistics.mean(x), statistics.mean(y)
+            sx = statistics.stdev(x) if len(x) > 1 else 0.0
+            sy = statistics.stdev(y) if len(y) > 1 else 0.0
+            se = math.sqrt(sx * sx / len(x) + sy * sy / len(y))
+            z = (my - mx) / se if se > 0 else float("inf") if my != mx else 0.0
+            ok = min(x) <= my <= max(x)
+            within += ok
+            total += 1
+            if not ok:
+                outside.append(f"{v} {k[0]} {k[1]}")
+            lines.append(f"| {v} | {k[0]} | {k[1].upper()} | {fmt(mx)} ± {fmt(sx)} | "
+                         f"{fmt(min(x))} – {fmt(max(x))} | {fmt(my)} ± {fmt(sy)} | {my - mx:+.4f} | "
+                         f"{z:+.2f} | {'yes' if ok else '**no**'} |")
+    lines += ["", "| variant | seeds fp32 / bf16 | precision recorded (meta.json) | training s per run, fp32 | bf16 | fp32 / bf16 |",
+              "|---|---|---|---|---|---|"]
+    for v in variants:
+        tx = statistics.mean(r[2] for r in fp32[v])
+        ty = statistics.mean(r[2] for r in bf16[v])
+        precisions = "/".join(sorted({r[3] for r in fp32[v]})) + " ; " + "/".join(sorted({r[3] for r in bf16[v]}))
+        lines.append(f"| {v} | {len(fp32[v])} / {len(bf16[v])} | {precisions} | {tx:.1f} | {ty:.1f} | {tx / ty:.2f}x |")
+    lines += ["", f"**{within} of {total}** bf16 means lie within the fp32 seeds' range"
+              + (f"; outside: {', '.join(outside)}." if outside else ".")]
+    write_markdown(a.out, "precision_quality.py", "\n".join(lines) + "\n", heading=a.title)
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
