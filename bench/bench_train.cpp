@@ -69,6 +69,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 64));
   app.add_option("--hours", hours, "generated training data (production-style, 24 fps)");
   app.add_option("--pose-dim", pose_dim, "approximate D of the generated rig");
+  int64_t hidden = 256, width = 256;
+  app.add_option("--hidden", hidden, "Bi-LSTM units per direction (paper 256; quick scale 64)");
+  app.add_option("--width", width, "width of the head's MLPs (paper 256; quick scale 64)");
   app.add_option("--export", export_dir, "write the prepared clips and DBA keys (.npy) and exit");
   app.add_flag("--no-peak", no_peak, "skip the GEMM peak measurement");
   app.add_option("--precision", precision_name,
@@ -98,6 +101,8 @@ int main(int argc, char** argv) {
   config.data.window = frames;
   config.train.batch_size = batch;
   config.train.workers = workers;
+  config.model.encoder.bilstm.hidden = hidden;
+  config.model.head.mlp.width = width;
   config.schedule.name = "dba";
   config.schedule.augmentation = 2;
   const double t_data = bench::now_s();
@@ -187,7 +192,8 @@ int main(int argc, char** argv) {
   const double faults = bench::minor_faults() - faults_start;
   const double wait = pipeline.wait_seconds() - wait_before;
   const auto flops = bench::ais_bilstm_flops(
-      static_cast<double>(batch), static_cast<double>(frames), static_cast<double>(d), 256, 2, 256);
+      static_cast<double>(batch), static_cast<double>(frames), static_cast<double>(d), static_cast<double>(hidden), 2,
+      static_cast<double>(width));
   const double med = bench::median(step_s);
   const std::string ctx =
       fmt::format("threads={} batch={} frames={} D={} precision={} load={:.2f}",

@@ -196,11 +196,14 @@ TEST_CASE(
     return;
   }
   const int threads = GENERATE(1, 2);
+  // 16: the recurrent products stay fp32 under bf16 (and fp32 takes its panel kernels); 96: they
+  // take the bf16 GEMM too.
+  const int64_t hidden = GENERATE(16, 96);
   const ThreadsRestored restore_threads;
   torch::set_num_threads(threads);
   config::ModelConfig config;
   config.encoder.name = "bilstm";
-  config.encoder.bilstm.hidden = 16;  // a multiple of 8: fp32 takes the panel kernels
+  config.encoder.bilstm.hidden = hidden;
   config.encoder.bilstm.layers = 2;
   config.head.name = "ais";
   config.head.mlp.depth = 2;
@@ -208,7 +211,7 @@ TEST_CASE(
   config.rig.rotations = 2;
   config.rig.translations = 2;
   const auto schema = models::schema_from_config(config.rig);
-  INFO("threads " << threads);
+  INFO("threads " << threads << ", hidden " << hidden);
   torch::manual_seed(11);
   const int64_t batch = 5, n = 24, d = schema.pose_dim();
   auto poses = torch::rand({batch, n, d}) * 2 - 1;
