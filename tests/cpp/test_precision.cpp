@@ -196,8 +196,7 @@ TEST_CASE(
     return;
   }
   const int threads = GENERATE(1, 2);
-  // 16: the recurrent products stay fp32 under bf16 (and fp32 takes its panel kernels); 96: they
-  // take the bf16 GEMM too.
+  // Both multiples of 8 (fp32 takes its panel kernels); 96 is wider than a panel block.
   const int64_t hidden = GENERATE(16, 96);
   const ThreadsRestored restore_threads;
   torch::set_num_threads(threads);
