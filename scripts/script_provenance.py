@@ -2,6 +2,7 @@
 fields as `ais run`'s results files: the command, the git revision, the machine)."""
 import os
 import platform
+import shlex
 import subprocess
 import sys
 
@@ -13,7 +14,7 @@ def provenance(script):
     rev = git("rev-parse", "HEAD") or "unknown"
     if git("status", "--porcelain", "--untracked-files=no"):
         rev += "-dirty"
-    return (f"- written by: `scripts/{script} {' '.join(sys.argv[1:])}`\n- revision: {rev}\n"
+    return (f"- written by: `scripts/{script} {shlex.join(sys.argv[1:])}`\n- revision: {rev}\n"
             f"- machine: {os.cpu_count()} cores, host {platform.node()}\n")
 
 

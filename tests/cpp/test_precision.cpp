@@ -4,17 +4,20 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 
 #include "aislib/config/reader.h"
+#include "aislib/core/error.h"
 #include "aislib/models/builder.h"
 #include "aislib/models/precision.h"
 #include "aislib/models/threaded_gemm.h"
 #include "aislib/rig/masking.h"
 #include "aislib/train/config.h"
 #include "support.h"
+#include "support_files.h"
 
 using namespace aislib;
 using models::Precision;
@@ -276,4 +279,37 @@ TEST_CASE(
     INFO("tensor " << i << " (0: the prediction, then parameter gradients)");
     CHECK(relative_error(alone[i], in_batch[i]) < 1e-5);
   }
+}
+
+TEST_CASE(
+    "ais eval --precision: bf16 without native support scores in fp32, warns and says so; "
+    "an unknown precision is a usage error",
+    "[precision][cli]") {
+  const auto dir = testing::temp_dir("precision", "eval");
+  const std::string json = dir + "/eval.json";
+  const std::vector<std::string> args = {"eval",
+                                         "--model",
+                                         "baseline:slerp",
+                                         "--set",
+                                         "prod",
+                                         "--data",
+                                         testing::data_dir() + "/quaternius/Male_Casual",
+                                         "--json",
+                                         json};
+  {
+    const EnvSet disable("AISLIB_DISABLE_BF16", "1");
+    testing::StderrCapture err;
+    auto with = args;
+    with.insert(with.end(), {"--precision", "bf16"});
+    REQUIRE(testing::run_ais(with) == 0);
+    CHECK_THAT(err.text(), Catch::Contains("bf16 was requested, but AISLIB_DISABLE_BF16 is set: "
+                                           "running in fp32"));
+    const auto report = nlohmann::json::parse(core::read_text_file(json));
+    CHECK(report["precision"] == "fp32");
+  }
+  testing::StderrCapture err;
+  auto bad = args;
+  bad.insert(bad.end(), {"--precision", "fp16"});
+  CHECK(testing::run_ais(bad) == 2);
+  CHECK_THAT(err.text(), Catch::Contains("--precision") && Catch::Contains("fp16"));
 }
