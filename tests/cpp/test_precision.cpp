@@ -310,6 +310,7 @@ TEST_CASE(
   testing::StderrCapture err;
   auto bad = args;
   bad.insert(bad.end(), {"--precision", "fp16"});
-  CHECK(testing::run_ais(bad) == 2);
+  // Refused by CLI11's option check, with its exit code (docs/security.md) and the choices.
+  CHECK(testing::run_ais(bad) == 105);
   CHECK_THAT(err.text(), Catch::Contains("--precision") && Catch::Contains("fp16"));
 }
