@@ -96,7 +96,7 @@ inline Flops ais_bilstm_flops(double b, double n, double d, double h, double lay
 /// torch's threads, as the library's own GEMMs are). The larger of the two is the peak, so a step
 /// that uses every core is not measured against one core's peak.
 struct GemmPeak {
-  double torch_mm = 0, threaded = 0;
+  double torch_mm = 0, threaded = 0;  ///< in bf16 both hold oneDNN's bf16 GEMM rate
   double best() const { return std::max(torch_mm, threaded); }
 };
 inline GemmPeak gemm_peak_gflops(int64_t n = 2048, int reps = 6,

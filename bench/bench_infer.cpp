@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
   core::tune_allocator();
   if (threads > 0) torch::set_num_threads(static_cast<int>(threads));
   const auto precision =
-      aislib::models::resolve_precision(aislib::models::parse_precision(precision_name));
+      aislib::models::resolve_precision(precision_name);
   const aislib::models::PrecisionGuard precision_guard(precision);
 
   config::ModelConfig config;

@@ -90,8 +90,7 @@ int main(int argc, char** argv) {
   core::tune_allocator();           // as the ais CLI does
   core::use_single_malloc_arena();  // as ais train does
   if (threads > 0) torch::set_num_threads(static_cast<int>(threads));
-  const auto precision =
-      models::resolve_precision(models::parse_precision(precision_name));
+  const auto precision = models::resolve_precision(precision_name);
   const models::PrecisionGuard precision_guard(precision);
 
   train::RunConfig config;
@@ -192,13 +191,12 @@ int main(int argc, char** argv) {
   const double faults = bench::minor_faults() - faults_start;
   const double wait = pipeline.wait_seconds() - wait_before;
   const auto flops = bench::ais_bilstm_flops(
-      static_cast<double>(batch), static_cast<double>(frames), static_cast<double>(d), static_cast<double>(hidden), 2,
-      static_cast<double>(width));
+      static_cast<double>(batch), static_cast<double>(frames), static_cast<double>(d),
+      static_cast<double>(hidden), 2, static_cast<double>(width));
   const double med = bench::median(step_s);
-  const std::string ctx =
-      fmt::format("threads={} batch={} frames={} D={} precision={} load={:.2f}",
-                  torch::get_num_threads(), batch, frames, d, models::precision_name(precision),
-                  bench::load_average());
+  const std::string ctx = fmt::format("threads={} batch={} frames={} D={} precision={} load={:.2f}",
+                                      torch::get_num_threads(), batch, frames, d,
+                                      models::precision_name(precision), bench::load_average());
   bench::report("train_windows_per_s", static_cast<double>(batch * steps) / elapsed, "windows/s",
                 ctx + fmt::format(" steps={} data_wait_fraction={:.3f}", steps, wait / elapsed));
   bench::report("train_step_median_ms", 1e3 * med, "ms", ctx);
@@ -212,8 +210,10 @@ int main(int argc, char** argv) {
     const auto gemm = bench::gemm_peak_gflops(2048, 6, precision);
     const double peak = gemm.best();
     bench::report("gemm_peak_gflops", peak, "GFLOP/s",
-                  ctx + fmt::format(" n=2048 torch_mm={:.1f} threaded_mm={:.1f}", gemm.torch_mm,
-                                    gemm.threaded));
+                  ctx + (precision == models::Precision::kBf16
+                             ? fmt::format(" n=2048 onednn_bf16={:.1f}", gemm.torch_mm)
+                             : fmt::format(" n=2048 torch_mm={:.1f} threaded_mm={:.1f}",
+                                           gemm.torch_mm, gemm.threaded)));
     bench::report("train_step_fraction_of_peak", achieved / peak, "ratio", ctx);
   }
   bench::report("train_peak_rss", bench::peak_rss_mib(), "MiB", ctx);

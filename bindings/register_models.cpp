@@ -316,7 +316,7 @@ void register_models(py::module_& root) {
   m.def(
       "resolve_precision",
       [](const std::string& name) {
-        return models::precision_name(models::resolve_precision(models::parse_precision(name)));
+        return models::precision_name(models::resolve_precision(name));
       },
       py::arg("name"),
       "The precision a request for `name` ('fp32' | 'bf16') gets here: 'bf16' falls back to "

@@ -266,7 +266,7 @@ void print_lafan1_table(const std::string& label, const eval::Lafan1Benchmark& b
 void run_eval(const EvalArgs& args) {
   const auto started = std::chrono::steady_clock::now();
   auto provenance = aislib::core::start_provenance(command_line());
-  const auto precision = models::resolve_precision(models::parse_precision(args.precision));
+  const auto precision = models::resolve_precision(args.precision);
   const models::PrecisionGuard precision_guard(precision);
   const auto subject = make_subject(args.model);
   nlohmann::json report = {{"model", subject.label}, {"precision", models::precision_name(precision)}};

@@ -50,7 +50,7 @@ struct InferArgs {
 void run_infer(const InferArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const models::PrecisionGuard precision(
-      models::resolve_precision(models::parse_precision(a.precision)));
+      models::resolve_precision(a.precision));
   auto model = load_model(a.input);
   auto in = load_infer_input(a.input, model);
   auto result = model.infer(in.clip, in.keys);

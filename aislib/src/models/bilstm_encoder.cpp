@@ -179,16 +179,17 @@ void panel_gemm(const float* panels, const float* x, float* out, int64_t batch, 
 // Whether the recurrent products take the panel kernels (else BLAS on W_hh itself).
 bool use_panels(int64_t batch, int64_t hidden) { return batch >= 2 && hidden % 8 == 0; }
 
-// Under bf16 the recurrent products take oneDNN's bf16 GEMM at every size. A threshold that kept
-// them fp32 below 96 units was measured and dropped: at H = 64, batch 16, one thread, a training
-// step alone on the machine took 11.1 ms with bf16 products against 9.2 with fp32 ones, but with
-// two such processes side by side (ais run --jobs 2, how the small scales run) 10.0 against 10.8,
-// and the sweep of Table (a) quick ran in 3 min 51 s against 4 min 15 s. From 96 units on bf16
-// is faster either way (at H = 256 on two threads, 167 against 203 ms).
 // One direction's W_hh [4H, H] (torch's weight_hh, row-major) as the step products read it: fp32
 // as is plus its column panels for the forward product (M = W_hh^T [H, 4H]) or the backward one
 // (M = W_hh) where those take the panel kernels; or, in bf16, a bf16 copy of W_hh and a bf16
 // buffer for the step's left operand (h_{t-1} forward, the gate grads backward).
+//
+// bf16 takes oneDNN's GEMM at every size. A rule that kept the recurrent products fp32 below 96
+// units was measured and dropped: at H = 64, batch 16, one thread, a step alone on the machine
+// took 11.1 ms with bf16 products against 9.2 with fp32 ones, but with two such processes side by
+// side (ais run --jobs 2, how the small scales run) 10.0 against 10.8, and Table (a)'s quick sweep
+// ran in 3 min 51 s against 4 min 15 s. From 96 units on bf16 is faster either way (at H = 256 on
+// two threads, 167 against 203 ms).
 class RecurrentWeights {
  public:
   RecurrentWeights(const float* w, int64_t batch, int64_t hidden, bool backward, bool bf16)

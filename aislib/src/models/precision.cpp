@@ -38,7 +38,9 @@ std::string precision_name(Precision precision) {
 Precision parse_precision(const std::string& name) {
   if (name == "fp32") return Precision::kFp32;
   if (name == "bf16") return Precision::kBf16;
-  throw std::invalid_argument("unknown precision '" + name + "' (known: fp32, bf16)");
+  std::string known;
+  for (const auto& n : precision_names()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown precision '" + name + "' (known: " + known + ")");
 }
 
 bool bf16_supported() { return !disabled_by_env() && cpu_has_avx512_bf16(); }
@@ -53,6 +55,10 @@ Precision resolve_precision(Precision requested, std::string* warning) {
   core::log_warn("{}", message);
   if (warning != nullptr) *warning = message;
   return Precision::kFp32;
+}
+
+Precision resolve_precision(const std::string& name) {
+  return resolve_precision(parse_precision(name));
 }
 
 Precision gemm_precision() { return current_precision; }

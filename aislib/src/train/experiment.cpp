@@ -703,7 +703,7 @@ ExperimentResult run_experiment(const ExperimentSpec& spec_in, const ExperimentO
     origins.push_back(read_run_origin(dir, trained_here.count(dir) == 0));
     // 2. Evaluate (cached in the run directory), in the precision the run trained in.
     const models::PrecisionGuard eval_precision(
-        models::resolve_precision(models::parse_precision(cfg.train.precision)));
+        models::resolve_precision(cfg.train.precision));
     const std::string eval_path = dir + "/eval.json";
     nlohmann::json ev;
     if (fs::exists(eval_path)) {

@@ -380,7 +380,7 @@ TrainResult train(const RunConfig& config, const PreparedData& data,
   core::use_threads(static_cast<int>(tc.threads));
   // Training, validation and checkpoints all run in the resolved precision (meta.json says which).
   const models::PrecisionGuard precision(
-      models::resolve_precision(models::parse_precision(tc.precision)));
+      models::resolve_precision(tc.precision));
 
   torch::manual_seed(tc.seed);
   auto model = models::build_model(config.model, data.schema, &data.normalizer);

@@ -26,6 +26,8 @@ bool bf16_supported();
 /// The precision a request gets here: bf16 falls back to fp32 where !bf16_supported(), with a
 /// warning that says why (`warning` gets its text; empty when there is no fallback).
 Precision resolve_precision(Precision requested, std::string* warning = nullptr);
+/// resolve_precision(parse_precision(name)): what a config or command-line request gets here.
+Precision resolve_precision(const std::string& name);
 
 /// The GEMM precision of this thread's model calls (fp32 unless a PrecisionGuard is alive).
 /// Forward passes read it on entry and keep it for their backward.
