@@ -132,7 +132,7 @@ TEST_CASE("DBA smoothing: normalised Gaussians at sigma0 * 2^(k/2), edges replic
     for (int i : {0, 1, 3}) {
       CHECK(g[0][k][20 + i].item<double>() ==
             Approx(std::exp(-0.5 * i * i / (sigma * sigma)) / total)
-                .epsilon(1e-6));  // float32 convolution
+                .epsilon(1e-12));  // accumulated in float64
     }
     CHECK(g[1][k].min().item<double>() == Approx(3.0));
     CHECK(g[1][k].max().item<double>() == Approx(3.0));

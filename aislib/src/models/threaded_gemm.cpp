@@ -8,19 +8,22 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "aislib/models/precision.h"
 
 // oneDNN's C API GEMM (libdnnl.so.2, which libtorch itself links; Debian ships no headers).
 // Row-major; returns dnnl_status_t, 0 = success.
 extern "C" int dnnl_gemm_bf16bf16f32(char transa, char transb, int64_t m, int64_t n, int64_t k,
-                                     float alpha, const uint16_t* a, int64_t lda,
-                                     const uint16_t* b, int64_t ldb, float beta, float* c,
-                                     int64_t ldc);
+                                     float alpha, const uint16_t* a, int64_t lda, const uint16_t* b,
+                                     int64_t ldb, float beta, float* c, int64_t ldc);
 
 namespace aislib::models {
 
-void round_to_bf16(const float* x, uint16_t* out, int64_t n) {
+// An AVX-512 clone (same integer arithmetic, so the same bits): every bf16 GEMM operand, the
+// recurrence's included, goes through this loop.
+__attribute__((target_clones("avx512f", "default"))) void round_to_bf16(const float* x,
+                                                                        uint16_t* out, int64_t n) {
   for (int64_t i = 0; i < n; ++i) {
     uint32_t bits = 0;
     std::memcpy(&bits, x + i, sizeof bits);
@@ -31,10 +34,10 @@ void round_to_bf16(const float* x, uint16_t* out, int64_t n) {
 }
 
 void gemm_bf16(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, float alpha,
-               const uint16_t* a, int64_t lda, const uint16_t* b, int64_t ldb, float beta,
-               float* c, int64_t ldc) {
-  const int status = dnnl_gemm_bf16bf16f32(trans_a ? 'T' : 'N', trans_b ? 'T' : 'N', m, n, k,
-                                           alpha, a, lda, b, ldb, beta, c, ldc);
+               const uint16_t* a, int64_t lda, const uint16_t* b, int64_t ldb, float beta, float* c,
+               int64_t ldc) {
+  const int status = dnnl_gemm_bf16bf16f32(trans_a ? 'T' : 'N', trans_b ? 'T' : 'N', m, n, k, alpha,
+                                           a, lda, b, ldb, beta, c, ldc);
   if (status != 0) {
     throw std::runtime_error("oneDNN bf16 GEMM failed (dnnl_status_t " + std::to_string(status) +
                              ") for [" + std::to_string(m) + ", " + std::to_string(k) + "] x [" +
@@ -63,23 +66,43 @@ bool worth_splitting(const Tensor& a, const Tensor& b) {
 
 // A bf16 copy of a float matrix as a GEMM operand: its data, whether it is stored transposed,
 // and its leading dimension. Row-major and transposed views keep their layout (no copy of x).
+// The copy goes into a per-thread buffer that the next conversion in the same slot reuses: one
+// GEMM reads two operands (slots 0 and 1) before the thread converts again. torch's
+// x.to(kBFloat16) allocated a tensor and dispatched an op for each of the 56 operands of a
+// quick-scale step (0.8 of its 5.9 ms of ops, docs/performance.md).
 struct Bf16Operand {
-  Tensor data;
+  const uint16_t* data = nullptr;
   bool trans = false;
   int64_t ld = 0;
 };
 
-Bf16Operand bf16_operand(const Tensor& x) {
+uint16_t* bf16_buffer(int slot, int64_t size) {
+  thread_local std::vector<uint16_t> buffers[2];
+  auto& buffer = buffers[slot];
+  if (static_cast<int64_t>(buffer.size()) < size) buffer.resize(static_cast<size_t>(size));
+  return buffer.data();
+}
+
+// lines x width floats, line i starting at src + i * stride, packed into dst.
+void round_lines(const float* src, int64_t lines, int64_t width, int64_t stride, uint16_t* dst) {
+  if (stride == width) return round_to_bf16(src, dst, lines * width);
+  for (int64_t i = 0; i < lines; ++i) round_to_bf16(src + i * stride, dst + i * width, width);
+}
+
+Bf16Operand bf16_operand(const Tensor& x, int slot) {
   const int64_t rows = x.size(0), cols = x.size(1);
+  uint16_t* dst = bf16_buffer(slot, std::max<int64_t>(1, rows * cols));
   if (x.stride(1) == 1 && x.stride(0) >= std::max<int64_t>(1, cols)) {
-    auto b = x.to(at::kBFloat16);  // preserves the strides of a dense matrix
-    if (b.stride(1) == 1) return {b, false, std::max<int64_t>(b.stride(0), cols)};
+    round_lines(x.data_ptr<float>(), rows, cols, x.stride(0), dst);
+    return {dst, false, std::max<int64_t>(1, cols)};
   }
   if (x.stride(0) == 1 && x.stride(1) >= std::max<int64_t>(1, rows)) {
-    auto b = x.to(at::kBFloat16);
-    if (b.stride(0) == 1) return {b, true, std::max<int64_t>(b.stride(1), rows)};
+    round_lines(x.data_ptr<float>(), cols, rows, x.stride(1), dst);
+    return {dst, true, std::max<int64_t>(1, rows)};
   }
-  return {x.contiguous().to(at::kBFloat16), false, cols};
+  const Tensor dense = x.contiguous();
+  round_to_bf16(dense.data_ptr<float>(), dst, rows * cols);
+  return {dst, false, std::max<int64_t>(1, cols)};
 }
 
 bool takes_bf16(const Tensor& a, const Tensor& b) {
@@ -107,10 +130,8 @@ void bf16_mm_out(Tensor& out, const Tensor& a, const Tensor& b, const Tensor& bi
     if (!bias.defined()) out.zero_();
     return;
   }
-  const auto oa = bf16_operand(a), ob = bf16_operand(b);
-  gemm_bf16(oa.trans, ob.trans, m, n, k, 1.0f,
-            reinterpret_cast<const uint16_t*>(oa.data.data_ptr<at::BFloat16>()), oa.ld,
-            reinterpret_cast<const uint16_t*>(ob.data.data_ptr<at::BFloat16>()), ob.ld, beta,
+  const auto oa = bf16_operand(a, 0), ob = bf16_operand(b, 1);
+  gemm_bf16(oa.trans, ob.trans, m, n, k, 1.0f, oa.data, oa.ld, ob.data, ob.ld, beta,
             out.data_ptr<float>(), out.stride(0));
 }
 

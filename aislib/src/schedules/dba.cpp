@@ -71,9 +71,12 @@ void step_speeds(const torch::Tensor& x, const std::vector<double>& weights, dou
     out[t] = std::sqrt(total);
   }
 }
-}  // namespace
 
-torch::Tensor dba_speeds(const torch::Tensor& x, const std::vector<double>& weights) {
+// Both speed rows of x into out[2 * n]: the motion row, then the rest row (dba_speeds' layout).
+// Plain loops on raw memory: DBA runs once per training window on the data worker, where a few
+// dozen small torch ops cost more than the arithmetic (115 against about 15 µs per 64-frame
+// window, docs/performance.md).
+void speeds_into(const torch::Tensor& x, const std::vector<double>& weights, double* out) {
   if (x.dim() != 2) {
     throw core::DataError(fmt::format("DBA expects a [N, F] sequence, got {} dimensions", x.dim()));
   }
@@ -84,55 +87,84 @@ torch::Tensor dba_speeds(const torch::Tensor& x, const std::vector<double>& weig
         fmt::format("DBA weights have {} values but the sequence has {} dimensions", weights.size(),
                     x.size(1)));
   }
-  torch::Tensor xc = x.to(torch::kCPU);
-  if (xc.scalar_type() != torch::kDouble) xc = xc.to(torch::kFloat);
+  torch::Tensor xc = x;
+  if (xc.device().type() != torch::kCPU) xc = xc.to(torch::kCPU);
+  if (xc.scalar_type() != torch::kDouble && xc.scalar_type() != torch::kFloat) {
+    xc = xc.to(torch::kFloat);
+  }
   xc = xc.contiguous();
-  torch::Tensor e = torch::empty({n - 1}, torch::kDouble);
+  std::vector<double> e(static_cast<size_t>(n - 1));
   if (xc.scalar_type() == torch::kDouble) {
-    step_speeds<double>(xc, weights, e.data_ptr<double>());
+    step_speeds<double>(xc, weights, e.data());
   } else {
-    step_speeds<float>(xc, weights, e.data_ptr<double>());
+    step_speeds<float>(xc, weights, e.data());
   }
   // Frames take the mean (motion) and the min (rest) of their two adjacent steps, so both ends of
   // a held pose have rest speed 0.
-  const torch::Tensor left = torch::cat({e.slice(0, 0, 1), e});
-  const torch::Tensor right = torch::cat({e, e.slice(0, n - 2, n - 1)});
-  return torch::stack({(left + right) * 0.5, torch::minimum(left, right)});
+  for (int64_t t = 0; t < n; ++t) {
+    const double left = e[static_cast<size_t>(t == 0 ? 0 : t - 1)];
+    const double right = e[static_cast<size_t>(t == n - 1 ? n - 2 : t)];
+    out[t] = (left + right) * 0.5;
+    out[n + t] = std::min(left, right);
+  }
 }
 
-namespace {
 std::vector<double> scale_sigmas(const DbaOptions& options) {
   std::vector<double> sigmas(options.num_scales);
   for (int k = 0; k < options.num_scales; ++k) sigmas[k] = options.sigma0 * std::pow(2.0, k / 2.0);
   return sigmas;
 }
-}  // namespace
 
-torch::Tensor dba_smooth(const torch::Tensor& speeds, const DbaOptions& options) {
+// rows [R, n] smoothed at every scale into out [R, K, n] (row-major): normalised Gaussians
+// truncated at 4σ, edges replicated, accumulated in float64.
+void smooth_into(const double* rows, int64_t num_rows, int64_t n, const DbaOptions& options,
+                 double* out) {
   const auto sigmas = scale_sigmas(options);
   const int64_t k_count = static_cast<int64_t>(sigmas.size());
-  const int64_t r_max = static_cast<int64_t>(std::ceil(4.0 * sigmas.back()));
-  const int64_t width = 2 * r_max + 1;
-  // One kernel per scale, zero-padded to the widest, so a single conv1d does every scale.
-  torch::Tensor kernels = torch::zeros({k_count, 1, width}, torch::kDouble);
-  auto acc = kernels.accessor<double, 3>();
+  std::vector<double> kernel;
   for (int64_t k = 0; k < k_count; ++k) {
     const int64_t radius = static_cast<int64_t>(std::ceil(4.0 * sigmas[k]));
+    kernel.assign(static_cast<size_t>(2 * radius + 1), 0.0);
     double total = 0;
     for (int64_t i = -radius; i <= radius; ++i) {
-      const double w = std::exp(-0.5 * (i * i) / (sigmas[k] * sigmas[k]));
-      acc[k][0][r_max + i] = w;
+      const double w = std::exp(-0.5 * static_cast<double>(i * i) / (sigmas[k] * sigmas[k]));
+      kernel[static_cast<size_t>(i + radius)] = w;
       total += w;
     }
-    for (int64_t i = -radius; i <= radius; ++i) acc[k][0][r_max + i] /= total;
+    for (double& w : kernel) w /= total;
+    for (int64_t r = 0; r < num_rows; ++r) {
+      const double* in = rows + r * n;
+      double* dst = out + (r * k_count + k) * n;
+      for (int64_t t = 0; t < n; ++t) {
+        double acc = 0;
+        if (t - radius >= 0 && t + radius < n) {
+          const double* base = in + t - radius;
+          for (int64_t i = 0; i <= 2 * radius; ++i) acc += kernel[static_cast<size_t>(i)] * base[i];
+        } else {
+          for (int64_t i = -radius; i <= radius; ++i) {
+            const int64_t j = std::clamp<int64_t>(t + i, 0, n - 1);
+            acc += kernel[static_cast<size_t>(i + radius)] * in[j];
+          }
+        }
+        dst[t] = acc;
+      }
+    }
   }
-  torch::Tensor input = speeds.to(torch::kDouble).reshape({speeds.size(0), 1, speeds.size(1)});
-  // Replicate the edge values (longer than the clip when the kernel is wider than it).
-  const int64_t n = speeds.size(1);
-  torch::Tensor idx = torch::arange(-r_max, n + r_max, torch::kLong).clamp(0, n - 1);
-  input = input.index_select(2, idx);
-  // float32 convolution: several times faster than float64 on CPU; speeds need no more precision.
-  return torch::conv1d(input.to(torch::kFloat), kernels.to(torch::kFloat)).to(torch::kDouble);
+}
+}  // namespace
+
+torch::Tensor dba_speeds(const torch::Tensor& x, const std::vector<double>& weights) {
+  torch::Tensor out = torch::empty({2, x.dim() == 2 ? x.size(0) : 0}, torch::kDouble);
+  speeds_into(x, weights, out.data_ptr<double>());
+  return out;
+}
+
+torch::Tensor dba_smooth(const torch::Tensor& speeds, const DbaOptions& options) {
+  const torch::Tensor s = speeds.to(torch::kCPU, torch::kDouble).contiguous();
+  const int64_t n = s.size(1);
+  torch::Tensor out = torch::empty({s.size(0), options.num_scales, n}, torch::kDouble);
+  smooth_into(s.data_ptr<double>(), s.size(0), n, options, out.data_ptr<double>());
+  return out;
 }
 
 std::vector<int64_t> dba_keyposes(const torch::Tensor& x, const DbaOptions& options,
@@ -142,42 +174,46 @@ std::vector<int64_t> dba_keyposes(const torch::Tensor& x, const DbaOptions& opti
   if (!errors.empty()) {
     throw core::Error(core::ErrorClass::kConfig, fmt::format("{}", fmt::join(errors, "; ")));
   }
-  const int64_t n = x.size(0);
-  const torch::Tensor smoothed = dba_smooth(dba_speeds(x, options.weights), options);
+  const int64_t n = x.dim() == 2 ? x.size(0) : 0;
   const int k_count = options.num_scales;
   const auto sigmas = scale_sigmas(options);
-
-  // Rest and strict-minimum masks of every scale at once: [K, N].
-  const torch::Tensor motion = smoothed[0].contiguous();
-  const torch::Tensor rest_speed = smoothed[1];
-  const torch::Tensor threshold = motion.mean(1, /*keepdim=*/true) * options.rest_threshold;
-  const torch::Tensor rest = (rest_speed <= threshold).contiguous();
-  const double inf = std::numeric_limits<double>::infinity();
-  const torch::Tensor pad = torch::full({k_count, 1}, inf, torch::kDouble);
-  const torch::Tensor m_prev = torch::cat({pad, motion.slice(1, 0, n - 1)}, 1);
-  const torch::Tensor m_next = torch::cat({motion.slice(1, 1), pad}, 1);
-  const torch::Tensor strict = ((motion < m_prev) & (motion <= m_next) & ~rest).contiguous();
-  auto rest_acc = rest.accessor<bool, 2>();
-  auto strict_acc = strict.accessor<bool, 2>();
-  auto motion_acc = motion.accessor<double, 2>();
+  std::vector<double> speeds(static_cast<size_t>(2 * n));
+  speeds_into(x, options.weights, speeds.data());
+  // [2, K, N]: motion at [0, k], rest speed at [1, k].
+  std::vector<double> smoothed(static_cast<size_t>(2 * k_count * n));
+  smooth_into(speeds.data(), 2, n, options, smoothed.data());
+  auto motion = [&](int k, int64_t t) { return smoothed[static_cast<size_t>(k * n + t)]; };
+  auto rest_speed = [&](int k, int64_t t) {
+    return smoothed[static_cast<size_t>((k_count + k) * n + t)];
+  };
 
   // Per scale: strict minima outside rest, and per rest run either both ends (a hold of at least
-  // min_hold frames) or its slowest frame (a brief stop, e.g. a smooth turning point).
+  // min_hold frames) or its slowest frame (a brief stop, e.g. a smooth turning point). A frame
+  // rests when its rest speed is at most rest_threshold times the scale's mean motion speed.
   std::vector<std::vector<int64_t>> minima(k_count);
   std::vector<std::vector<char>> minima_rest(k_count);
+  std::vector<char> rest(static_cast<size_t>(n));
+  const double inf = std::numeric_limits<double>::infinity();
   for (int k = 0; k < k_count; ++k) {
+    double mean = 0;
+    for (int64_t t = 0; t < n; ++t) mean += motion(k, t);
+    const double threshold = mean / static_cast<double>(n) * options.rest_threshold;
+    for (int64_t t = 0; t < n; ++t) rest[static_cast<size_t>(t)] = rest_speed(k, t) <= threshold;
     for (int64_t t = 0; t < n; ++t) {
-      if (strict_acc[k][t]) {
+      const double m = motion(k, t);
+      const double prev = t > 0 ? motion(k, t - 1) : inf;
+      const double next = t + 1 < n ? motion(k, t + 1) : inf;
+      if (m < prev && m <= next && !rest[static_cast<size_t>(t)]) {
         minima[k].push_back(t);
         minima_rest[k].push_back(0);
         continue;
       }
-      if (!rest_acc[k][t]) continue;
+      if (!rest[static_cast<size_t>(t)]) continue;
       int64_t end = t;
       int64_t slowest = t;
-      while (end + 1 < n && rest_acc[k][end + 1]) {
+      while (end + 1 < n && rest[static_cast<size_t>(end + 1)]) {
         ++end;
-        if (motion_acc[k][end] < motion_acc[k][slowest]) slowest = end;
+        if (motion(k, end) < motion(k, slowest)) slowest = end;
       }
       if (end - t + 1 >= options.min_hold) {
         minima[k].push_back(t);
@@ -252,7 +288,7 @@ std::vector<int64_t> dba_keyposes(const torch::Tensor& x, const DbaOptions& opti
     keys.insert(t.frame);
   }
   if (trace != nullptr) {
-    trace->smoothed = smoothed;
+    trace->smoothed = torch::tensor(smoothed, torch::kDouble).reshape({2, k_count, n});
     trace->minima = std::move(minima);
     std::sort(finished.begin(), finished.end(),
               [](const DbaTrack& a, const DbaTrack& b) { return a.frame < b.frame; });
