@@ -148,6 +148,21 @@ int main(int argc, char** argv) {
     optimizer = train::make_optimizer(config.train.optim, *model, *loss);
   }
 
+  // The data worker's CPU per batch, on this thread before the timed steps: with one core per
+  // run (ais run --jobs 2 on 2 cores) it adds to every step. DBA + augmentation 2, as trained.
+  {
+    const auto schedule = schedules::make_schedule(config.schedule);
+    std::vector<double> batch_s;
+    for (int64_t s = 0; s < 40; ++s) {
+      const double t0 = bench::now_s();
+      train::make_training_batch(data, *schedule, s, 0, batch, frames);
+      if (s >= 5) batch_s.push_back(bench::now_s() - t0);
+    }
+    bench::report(
+        "data_batch_median_ms", 1e3 * bench::median(batch_s), "ms",
+        fmt::format("batch={} frames={} D={} schedule=dba augmentation=2", batch, frames, d));
+  }
+
   train::PipelineOptions po;
   po.batch_size = batch;
   po.window = frames;

@@ -85,6 +85,65 @@ TEST_CASE("S0, p_prev, p_next match a hand-worked 7-frame example with padding",
   CHECK(mb.s0.size(2) == 2);
 }
 
+namespace {
+// The masked batch in vectorised tensor ops (cummax/cummin of key indices), a formulation
+// independent of make_masked_batch's per-sequence loops.
+struct VectorisedMask {
+  torch::Tensor key, valid, prev, next, w, p_prev, p_next, s0;
+};
+VectorisedMask vectorised_mask(const torch::Tensor& poses, const torch::Tensor& keymask,
+                               const torch::Tensor& len) {
+  const int64_t B = poses.size(0), N = poses.size(1), D = poses.size(2);
+  auto t = torch::arange(N, torch::kLong).unsqueeze(0).expand({B, N});
+  auto last = (len - 1).unsqueeze(1);
+  VectorisedMask m;
+  m.valid = t < len.unsqueeze(1);
+  m.key = (keymask | (t == 0) | (t == last)) & m.valid;
+  m.prev = std::get<0>(torch::where(m.key, t, torch::full_like(t, -1)).cummax(1));
+  m.next =
+      std::get<0>(torch::where(m.key, t, torch::full_like(t, N)).flip({1}).cummin(1)).flip({1});
+  m.prev = torch::where(m.valid, m.prev, last.expand({B, N}));
+  m.next = torch::where(m.valid, m.next, last.expand({B, N}));
+  auto span = (m.next - m.prev).to(poses.scalar_type());
+  m.w = torch::where(span > 0, (t - m.prev).to(poses.scalar_type()) / span.clamp_min(1),
+                     torch::zeros_like(span));
+  m.p_prev = poses.gather(1, m.prev.unsqueeze(2).expand({B, N, D}));
+  m.p_next = poses.gather(1, m.next.unsqueeze(2).expand({B, N, D}));
+  auto bit = (m.valid & ~m.key).unsqueeze(2).to(poses.scalar_type());
+  m.s0 = torch::cat({torch::where(m.key.unsqueeze(2), poses, torch::zeros_like(poses)), bit}, 2);
+  return m;
+}
+}  // namespace
+
+TEST_CASE("the masked batch equals its vectorised formulation on random keys and lengths",
+          "[rig]") {
+  torch::manual_seed(3);
+  for (auto dtype : {torch::kFloat, torch::kDouble}) {
+    const int64_t B = 9, N = 23, D = 5;
+    auto poses = torch::randn({B, N, D}, dtype);
+    auto keymask = torch::rand({B, N}) < 0.3;
+    auto len = torch::randint(1, N + 1, {B}, torch::kLong);
+    len[0] = 1;  // a single frame: its only keypose is both ends
+    len[1] = N;
+    auto mb = make_masked_batch(poses, keymask, len);
+    const auto want = vectorised_mask(poses, keymask, len);
+    CHECK(mb.keymask.equal(want.key));
+    CHECK(mb.valid.equal(want.valid));
+    CHECK(mb.prev_index.equal(want.prev));
+    CHECK(mb.next_index.equal(want.next));
+    CHECK(mb.w.scalar_type() == dtype);
+    CHECK(mb.w.equal(want.w));
+    CHECK(mb.p_prev.equal(want.p_prev));
+    CHECK(mb.p_next.equal(want.p_next));
+    CHECK(mb.s0.equal(want.s0));
+    CHECK(mb.lengths.equal(len));
+  }
+  // The batch is input data: a pose that requires grad is refused rather than silently detached.
+  auto leaf = torch::zeros({1, 4, 2}, torch::requires_grad());
+  CHECK_THROWS_WITH(make_masked_batch(leaf, torch::zeros({1, 4}, torch::kBool), torch::tensor({4})),
+                    Catch::Contains("poses must not require grad"));
+}
+
 TEST_CASE("masking rejects inconsistent shapes and keys out of range", "[rig]") {
   auto poses = torch::zeros({2, 5, 3});
   CHECK_THROWS_WITH(

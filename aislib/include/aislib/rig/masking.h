@@ -22,7 +22,9 @@ struct MaskedBatch {
 /// poses [B, N, D] (padding rows may hold anything), keymask [B, N] bool, lengths [B] int64.
 /// Frames 0 and lengths[b]-1 are always treated as keyposes (the paper's k_0 = 0, k_{K-1} = N-1),
 /// whatever keymask says. On padding frames (t >= lengths[b]) s0 is all zeros, keymask false,
-/// l(t) = r(t) = lengths[b]-1, and w = 0. Throws std::invalid_argument on inconsistent shapes.
+/// l(t) = r(t) = lengths[b]-1, and w = 0. Throws std::invalid_argument on inconsistent shapes and
+/// on poses that require grad (the batch is input data; it is built without autograd). float64
+/// poses give float64 outputs; other dtypes are computed in float32 and cast back.
 MaskedBatch make_masked_batch(const torch::Tensor& poses, const torch::Tensor& keymask,
                               const torch::Tensor& lengths);
 
