@@ -38,7 +38,7 @@ config::ModelConfig sota_config(const std::string& system) {
     d.table_size = 16;
     c.head.name = "slerp_offset";
     c.head.mlp.depth = 1;  // the original's linear output heads
-  } else if (system == "citl") {
+  } else if (system == "citl" || system == "citl_conv") {
     c.encoder.name = "citl";
     auto& t = c.encoder.citl;
     t.width = 32;
@@ -47,6 +47,7 @@ config::ModelConfig sota_config(const std::string& system) {
     t.feedforward = 64;
     t.dropout = 0.0;
     t.max_distance = 16;
+    t.decoder_conv = system == "citl_conv" ? 3 : 0;  // the released code's temporal convolutions
     c.head.name = "direct";
     c.head.mlp.depth = 1;
   } else {
@@ -123,7 +124,7 @@ TEST_CASE("each baseline passes the shared model checks on its own configuration
   torch::manual_seed(4);
   auto poses = smooth_poses(3, 20, 4);
   auto batch = masked(poses, 4, true, torch::tensor({20, 17, 11}, torch::kLong));
-  for (const std::string system : {"delta", "citl", "condmdi_ddim", "condmdi_ddpm"}) {
+  for (const std::string system : {"delta", "citl", "citl_conv", "condmdi_ddim", "condmdi_ddpm"}) {
     INFO(system);
     testing::check_model_contract(sota_config(system), s, batch, "sota_" + system);
   }
@@ -153,7 +154,7 @@ TEST_CASE("the baselines predict a sequence the same alone or padded beside a lo
   padded_keys[0] = torch::arange(23) % 5 == 0;
   padded_keys[1].narrow(0, 0, 13).copy_(short_keys[0]);
   auto padded = rig::make_masked_batch(padded_poses, padded_keys, torch::tensor({23, 13}));
-  for (const std::string system : {"delta", "citl"}) {
+  for (const std::string system : {"delta", "citl", "citl_conv"}) {
     INFO(system);
     torch::manual_seed(1);
     auto model = models::build_model(sota_config(system), s);
@@ -232,7 +233,7 @@ TEST_CASE("baseline config sections are validated with their YAML paths", "[sota
       "model:\n"
       "  encoder:\n"
       "    name: citl\n"
-      "    citl: {width: 30, heads: 8}\n"
+      "    citl: {width: 30, heads: 8, decoder_conv: 4}\n"
       "    delta_interpolator: {embedding_dim: 5}\n"
       "  head:\n"
       "    name: condmdi\n"
@@ -248,6 +249,8 @@ TEST_CASE("baseline config sections are validated with their YAML paths", "[sota
     INFO(what);
     CHECK(what.find("model.encoder.citl.heads: must divide the width (30), got 8") !=
           std::string::npos);
+    CHECK(what.find("model.encoder.citl.decoder_conv: must be 0 (none) or an odd kernel size, "
+                    "got 4") != std::string::npos);
     CHECK(what.find("model.encoder.delta_interpolator.embedding_dim: must be even") !=
           std::string::npos);
     CHECK(what.find("model.head.condmdi.sample_steps: must not exceed diffusion_steps (10), "
@@ -260,6 +263,7 @@ TEST_CASE("baseline config sections are validated with their YAML paths", "[sota
   auto c = sota_config("condmdi_ddpm");
   c.head.condmdi.multipliers = {1, 3, 2};
   c.encoder.citl.max_distance = 7;
+  c.encoder.citl.decoder_conv = 5;
   c.encoder.delta_interpolator.table_size = 99;
   auto back = models::model_config_from_json(config::to_json(c), "json");
   CHECK(config::to_json(back) == config::to_json(c));

@@ -1,7 +1,6 @@
 #include "aislib/config/model_config.h"
 
 #include <algorithm>
-
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -82,6 +81,11 @@ CitlConfig read_citl(Section s) {
   c.feedforward = s.integer("feedforward", c.feedforward, Bounds<int64_t>::at_least(1));
   c.dropout = s.number("dropout", c.dropout, Bounds<double>::half_open(0.0, 1.0));
   c.max_distance = s.integer("max_distance", c.max_distance, Bounds<int64_t>::at_least(1));
+  c.decoder_conv = s.integer("decoder_conv", c.decoder_conv, Bounds<int64_t>::at_least(0));
+  if (c.decoder_conv % 2 == 0 && c.decoder_conv != 0) {
+    s.report("decoder_conv",
+             "must be 0 (none) or an odd kernel size, got " + std::to_string(c.decoder_conv));
+  }
   if (c.width % c.heads != 0) {
     s.report("heads", "must divide the width (" + std::to_string(c.width) + "), got " +
                           std::to_string(c.heads));
@@ -186,25 +190,35 @@ ModelConfig read_model_config(Section model, const ModelChoices& choices) {
   c.head.interpolation_prior = head.boolean("interpolation_prior", c.head.interpolation_prior);
   const std::vector<std::string> learned_interpolation = {"ais", "interp_only", "interp_offset"};
   if (c.head.interpolation_prior &&
-      std::find(learned_interpolation.begin(), learned_interpolation.end(), c.head.name) == learned_interpolation.end()) {
-    head.report("interpolation_prior", "only for heads with a learned interpolation (ais, interp_only, interp_offset), not '" +
-                                           c.head.name + "'");
+      std::find(learned_interpolation.begin(), learned_interpolation.end(), c.head.name) ==
+          learned_interpolation.end()) {
+    head.report(
+        "interpolation_prior",
+        "only for heads with a learned interpolation (ais, interp_only, interp_offset), not '" +
+            c.head.name + "'");
   }
-  c.head.synthesis = head.choice("synthesis", c.head.synthesis, {"absolute", "residual"}, "synthesis path");
+  c.head.synthesis =
+      head.choice("synthesis", c.head.synthesis, {"absolute", "residual"}, "synthesis path");
   if (c.head.synthesis == "residual" && c.head.name != "ais") {
-    head.report("synthesis", "residual synthesis is for the ais head only, not '" + c.head.name + "'");
+    head.report("synthesis",
+                "residual synthesis is for the ais head only, not '" + c.head.name + "'");
   }
   c.head.interpolation =
-      head.choice("interpolation", c.head.interpolation, {"linear", "spline", "spline_incoming", "spline_blender"}, "interpolation path");
+      head.choice("interpolation", c.head.interpolation,
+                  {"linear", "spline", "spline_incoming", "spline_blender"}, "interpolation path");
   if (c.head.interpolation != "linear" &&
-      std::find(learned_interpolation.begin(), learned_interpolation.end(), c.head.name) == learned_interpolation.end()) {
-    head.report("interpolation", "the spline path is for heads with a learned interpolation (ais, interp_only, interp_offset), not '" +
-                                     c.head.name + "'");
+      std::find(learned_interpolation.begin(), learned_interpolation.end(), c.head.name) ==
+          learned_interpolation.end()) {
+    head.report("interpolation",
+                "the spline path is for heads with a learned interpolation (ais, interp_only, "
+                "interp_offset), not '" +
+                    c.head.name + "'");
   }
   c.head.spline_gate = head.boolean("spline_gate", c.head.spline_gate);
   if (c.head.spline_gate && (c.head.name != "ais" || c.head.interpolation == "linear")) {
-    head.report("spline_gate", "the spline gate is for the ais head with a spline interpolation path, not '" +
-                                   c.head.name + "' with interpolation '" + c.head.interpolation + "'");
+    head.report("spline_gate",
+                "the spline gate is for the ais head with a spline interpolation path, not '" +
+                    c.head.name + "' with interpolation '" + c.head.interpolation + "'");
   }
   head.finish();
 
@@ -213,8 +227,10 @@ ModelConfig read_model_config(Section model, const ModelChoices& choices) {
   c.recentre = model.boolean("recentre", c.recentre);
   // These encoders read S0's last column as the mask and embed time themselves.
   if (c.time_features && (c.encoder.name == "delta_interpolator" || c.encoder.name == "citl")) {
-    model.report("time_features", "only for encoders that read S0 as a plain feature sequence (bilstm, "
-                                  "transformer, identity); " + c.encoder.name + " embeds time itself");
+    model.report("time_features",
+                 "only for encoders that read S0 as a plain feature sequence (bilstm, "
+                 "transformer, identity); " +
+                     c.encoder.name + " embeds time itself");
   }
   model.finish();
   return c;
@@ -266,7 +282,8 @@ nlohmann::json to_json(const ModelConfig& c) {
           {"decoder_layers", ci.decoder_layers},
           {"feedforward", ci.feedforward},
           {"dropout", ci.dropout},
-          {"max_distance", ci.max_distance}}}}},
+          {"max_distance", ci.max_distance},
+          {"decoder_conv", ci.decoder_conv}}}}},
       {"head",
        {{"name", c.head.name},
         {"mlp",

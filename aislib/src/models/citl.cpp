@@ -17,6 +17,14 @@ torch::Tensor drop(const torch::Tensor& x, double p, bool training) {
       x, torch::nn::functional::DropoutFuncOptions().p(p).training(training));
 }
 
+/// x + conv(x) along time, x [B, N, W]. Frames past a sequence's length are zeroed first, so the
+/// padding never leaks into the last valid frames.
+torch::Tensor temporal_conv(torch::nn::Conv1d conv, const torch::Tensor& x,
+                            const torch::Tensor& valid) {
+  auto masked = torch::where(valid.unsqueeze(2), x, torch::zeros_like(x));
+  return masked + conv->forward(masked.transpose(1, 2)).transpose(1, 2);
+}
+
 }  // namespace
 
 CitlLayerImpl::CitlLayerImpl(const CitlOptions& o, bool cross) : dropout_(o.dropout()) {
@@ -71,6 +79,16 @@ CitlImpl::CitlImpl(const CitlOptions& options_) : options(options_) {
     decoder_->push_back(CitlLayer(options, false));
   }
   final_norm_ = register_module("final_norm", RmsNorm(w));
+  if (options.decoder_conv() % 2 == 0 && options.decoder_conv() != 0) {
+    throw std::invalid_argument("Citl: decoder_conv must be 0 or odd, got " +
+                                std::to_string(options.decoder_conv()));
+  }
+  if (options.decoder_conv() > 0) {
+    const auto conv =
+        torch::nn::Conv1dOptions(w, w, options.decoder_conv()).padding(options.decoder_conv() / 2);
+    decoder_conv_in_ = register_module("decoder_conv_in", torch::nn::Conv1d(conv));
+    decoder_conv_out_ = register_module("decoder_conv_out", torch::nn::Conv1d(conv));
+  }
 }
 
 torch::Tensor CitlImpl::relative_bias(const torch::Tensor& table, int64_t n) const {
@@ -104,10 +122,12 @@ torch::Tensor CitlImpl::forward(const torch::Tensor& s0, const torch::Tensor& le
   }
   // 3. Keyframe tokens in place at key frames, generated tokens elsewhere, decoded together.
   auto x = torch::where(m.keymask.unsqueeze(2), keys, tokens);
+  if (decoder_conv_in_) x = temporal_conv(decoder_conv_in_, x, m.valid);
   const auto decoder_bias = relative_bias(decoder_bias_, n);
   for (const auto& layer : *decoder_) {
     x = layer->as<CitlLayer>()->forward(x, m.valid, decoder_bias);
   }
+  if (decoder_conv_out_) x = temporal_conv(decoder_conv_out_, x, m.valid);
   x = final_norm_->forward(x);
   return torch::where(m.valid.unsqueeze(2), x, torch::zeros_like(x));
 }
@@ -117,7 +137,8 @@ void CitlImpl::pretty_print(std::ostream& stream) const {
          << ", heads=" << options.heads() << ", layers=" << options.encoder_layers() << "+"
          << options.generator_layers() << "+" << options.decoder_layers()
          << ", feedforward=" << options.feedforward() << ", dropout=" << options.dropout()
-         << ", max_distance=" << options.max_distance() << ")";
+         << ", max_distance=" << options.max_distance()
+         << ", decoder_conv=" << options.decoder_conv() << ")";
 }
 
 }  // namespace aislib::models

@@ -76,7 +76,8 @@ std::shared_ptr<Encoder> build_citl(const config::EncoderConfig& c, int64_t inpu
                                         .decoder_layers(t.decoder_layers)
                                         .feedforward(t.feedforward)
                                         .dropout(t.dropout)
-                                        .max_distance(t.max_distance));
+                                        .max_distance(t.max_distance)
+                                        .decoder_conv(t.decoder_conv));
 }
 
 template <typename HeadImpl>

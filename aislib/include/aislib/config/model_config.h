@@ -14,10 +14,11 @@ namespace aislib::config {
 
 /// The MLPs of every head (MLP^alpha, MLP^synth, MLP^beta, offsets) share these settings.
 struct MlpConfig {
-  int64_t depth = 2;                ///< number of linear layers (1 = a single linear map)
-  int64_t width = 256;              ///< width of the hidden layers
-  std::string activation = "leaky_relu";  ///< see models::mlp_activation_names(); docs/models.md says why not relu
-  double dropout = 0.0;             ///< after each hidden activation
+  int64_t depth = 2;    ///< number of linear layers (1 = a single linear map)
+  int64_t width = 256;  ///< width of the hidden layers
+  std::string activation =
+      "leaky_relu";      ///< see models::mlp_activation_names(); docs/models.md says why not relu
+  double dropout = 0.0;  ///< after each hidden activation
 };
 
 struct BiLstmConfig {
@@ -59,6 +60,7 @@ struct CitlConfig {
   int64_t feedforward = 2048;    ///< hidden width of every feed-forward block
   double dropout = 0.1;
   int64_t max_distance = 128;  ///< relative positions are clipped to [-max_distance, max_distance]
+  int64_t decoder_conv = 0;    ///< temporal conv kernel around the decoder (0: none; odd)
 };
 
 struct EncoderConfig {

@@ -12,6 +12,7 @@
 
 #include <torch/arg.h>
 #include <torch/nn/modules/container/modulelist.h>
+#include <torch/nn/modules/conv.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/pimpl.h>
 
@@ -38,6 +39,10 @@ struct CitlOptions {
   /// Relative frame offsets are clipped to [-max_distance, max_distance]; one learned bias per
   /// head and offset, per Transformer.
   TORCH_ARG(int64_t, max_distance) = 128;
+  /// Kernel of the temporal convolutions before and after the decoder's self-attention layers, in
+  /// the released code (MiniEval/citl; k = 3), each residual: x + conv(x). 0: none, as the paper
+  /// describes. They smooth the decoded tokens along time.
+  TORCH_ARG(int64_t, decoder_conv) = 0;
 };
 
 /// One pre-norm layer: RMSNorm -> self-attention (+ RMSNorm -> cross-attention) -> RMSNorm ->
@@ -75,6 +80,7 @@ class CitlImpl : public Encoder {
   torch::Tensor encoder_bias_, generator_bias_, decoder_bias_;  // [heads, 2 max_distance + 1]
   torch::nn::ModuleList encoder_{nullptr}, generator_{nullptr}, decoder_{nullptr};
   RmsNorm final_norm_{nullptr};
+  torch::nn::Conv1d decoder_conv_in_{nullptr}, decoder_conv_out_{nullptr};  // decoder_conv > 0
 };
 TORCH_MODULE(Citl);
 
