@@ -14,8 +14,8 @@
 #include "aislib/rig/facing.h"
 #include "aislib/rig/masking.h"
 #include "aislib/rig/mirror.h"
-#include "aislib/schedules/registry.h"
 #include "aislib/schedules/random_gap.h"
+#include "aislib/schedules/registry.h"
 #include "aislib/schedules/transition.h"
 #include "aislib/train/fk_loss.h"
 #include "aislib/train/pipeline.h"
@@ -61,7 +61,8 @@ int64_t joint_index(const rig::Skeleton& sk, const std::string& name) {
 }  // namespace
 
 TEST_CASE("mirror partners pair left and right joints by name", "[recipe]") {
-  const std::vector<std::string> names = {"Hips", "LeftUpLeg", "RightUpLeg", "Spine", "hand.L", "hand.R", "Tail"};
+  const std::vector<std::string> names = {"Hips",   "LeftUpLeg", "RightUpLeg", "Spine",
+                                          "hand.L", "hand.R",    "Tail"};
   CHECK(rig::mirror_partners(names) == std::vector<int64_t>{0, 2, 1, 3, 5, 4, 6});
 }
 
@@ -86,7 +87,7 @@ TEST_CASE("a mirrored pose's FK is the reflected FK with left and right exchange
     rig::MirrorOptions options;
     options.world_axis = world;
     const auto mirrored = rig::mirror_clip(clip, options);
-    const auto fk = rig::joint_positions(clip);          // [N, J, 3], quaternion FK
+    const auto fk = rig::joint_positions(clip);  // [N, J, 3], quaternion FK
     const auto fk_mirror = rig::joint_positions(mirrored);
     auto reflected = fk.index_select(1, torch::tensor(partners, torch::kLong)).clone();
     const int w = world == "x" ? 0 : 2;
@@ -105,7 +106,8 @@ TEST_CASE("mirroring needs a skeleton and left/right names", "[recipe]") {
   no_skeleton.name = "curves";
   CHECK_THROWS_WITH(rig::mirror_clip(no_skeleton), Catch::Contains("needs a skeleton"));
   auto clip = lafan1_clip(5);
-  for (auto& n : clip.skeleton->joint_names) n = "j" + n.substr(n.size() - 2);  // no Left/Right left
+  for (auto& n : clip.skeleton->joint_names)
+    n = "j" + n.substr(n.size() - 2);  // no Left/Right left
   CHECK_THROWS_WITH(rig::mirror_clip(clip), Catch::Contains("no joint has a left/right partner"));
 }
 
@@ -125,7 +127,8 @@ TEST_CASE("transition keys follow the benchmark's layout", "[recipe]") {
   CHECK(seen.size() == 41);  // every gap occurs
   // A 30-frame sequence holds gaps up to 30 - 10 - 1 = 19 only.
   for (int i = 0; i < 200; ++i) CHECK(schedules::transition_keys(30, o, rng).back() <= 29);
-  CHECK_THROWS_WITH(schedules::transition_keys(11, o, rng), Catch::Contains("need at least 12 frames"));
+  CHECK_THROWS_WITH(schedules::transition_keys(11, o, rng),
+                    Catch::Contains("need at least 12 frames"));
 }
 
 TEST_CASE("inverse transition weighting draws gaps with P(n) proportional to 1/n", "[recipe]") {
@@ -154,7 +157,8 @@ int64_t longest_gap(const std::vector<int64_t>& keys) {
 }
 }  // namespace
 
-TEST_CASE("random_gap leaves one gap of exactly n missing frames among the random keys", "[recipe]") {
+TEST_CASE("random_gap leaves one gap of exactly n missing frames among the random keys",
+          "[recipe]") {
   schedules::RandomGapOptions o;
   o.probability = 1.0;
   o.min_gap = 20;
@@ -174,18 +178,37 @@ TEST_CASE("random_gap leaves one gap of exactly n missing frames among the rando
     REQUIRE(keys.size() == 65 - 20);
     CHECK(longest_gap(keys) == 20);
   }
+  // truncate: the gap's target is the last keypose, so the sequence ends there; with dense
+  // context the window is the LaFAN1 query's layout (every frame a key up to a, n missing, b).
+  o.truncate = true;
+  for (int i = 0; i < 100; ++i) {
+    const auto keys = schedules::random_gap_keys(65, 0.8, o, rng);
+    REQUIRE(keys.size() >= 2);
+    CHECK(keys.front() == 0);
+    CHECK(std::is_sorted(keys.begin(), keys.end()));
+    const int64_t b = keys.back(), a = keys[keys.size() - 2];
+    CHECK(b - a - 1 == 20);
+    CHECK(static_cast<int64_t>(keys.size()) == a + 2);  // 0..a, then b
+    CHECK(longest_gap(keys) == 20);
+  }
+  o.truncate = false;
   o.dense_context = false;
   // A 12-frame sequence clips the gap to N - 2 = 10.
   o.min_gap = 5;
   o.max_gap = 45;
-  for (int i = 0; i < 100; ++i) CHECK(longest_gap(schedules::random_gap_keys(12, 0.5, o, rng)) <= 10);
-  CHECK_THROWS_WITH(schedules::random_gap_keys(2, 0.5, o, rng), Catch::Contains("at least 3 frames"));
+  for (int i = 0; i < 100; ++i)
+    CHECK(longest_gap(schedules::random_gap_keys(12, 0.5, o, rng)) <= 10);
+  CHECK_THROWS_WITH(schedules::random_gap_keys(2, 0.5, o, rng),
+                    Catch::Contains("at least 3 frames"));
   o.probability = 1.5;
-  CHECK_THROWS_WITH(schedules::random_gap_keys(65, 0.5, o, rng), Catch::Contains("probability must be in [0, 1]"));
+  CHECK_THROWS_WITH(schedules::random_gap_keys(65, 0.5, o, rng),
+                    Catch::Contains("probability must be in [0, 1]"));
 }
 
-TEST_CASE("random_gap adds a long gap to the given share of sequences and keeps the masked ratio elsewhere",
-          "[recipe]") {
+TEST_CASE(
+    "random_gap adds a long gap to the given share of sequences and keeps the masked ratio "
+    "elsewhere",
+    "[recipe]") {
   schedules::ScheduleOptions so;
   so.name = "random_gap";
   so.ratio = 0.8;
@@ -195,10 +218,22 @@ TEST_CASE("random_gap adds a long gap to the given share of sequences and keeps 
   const auto schedule = schedules::make_schedule(so);
   CHECK(schedule->name() == "random_gap");
   CHECK(schedule->describe() ==
-        "random_gap(ratio=0.8, probability=0.3, min_gap=30, max_gap=45, weighting=uniform, dense_context=false)");
+        "random_gap(ratio=0.8, probability=0.3, min_gap=30, max_gap=45, weighting=uniform, "
+        "dense_context=false, "
+        "truncate=false)");
   CHECK_FALSE(schedule->truncates());
-  CHECK_THAT(so.to_string(), Catch::Contains("random_gap=(probability=0.3 min_gap=30 max_gap=45 weighting=uniform "
-                                             "dense_context=false)"));
+  CHECK_THAT(so.to_string(),
+             Catch::Contains("random_gap=(probability=0.3 min_gap=30 max_gap=45 weighting=uniform "
+                             "dense_context=false truncate=false)"));
+  {
+    // With truncate the schedule ends sequences at their last keypose, so it takes no augmentation.
+    auto truncating = so;
+    truncating.random_gap.truncate = true;
+    CHECK(schedules::make_schedule(truncating)->truncates());
+    truncating.augmentation = 1;
+    CHECK_THROWS_WITH(schedules::make_schedule(truncating),
+                      Catch::Contains("takes no augmentation"));
+  }
   schedules::ScheduleInput in;
   in.frames = 65;
   schedules::Rng rng(17);
@@ -226,8 +261,8 @@ TEST_CASE("random_gap adds a long gap to the given share of sequences and keeps 
 }
 
 TEST_CASE("training batches of the transition schedule end at the target keyframe", "[recipe]") {
-  auto data = train::prepare_data({lafan1_clip(120), lafan1_clip(120, "obstacles1_subject5")}, 0.0, "",
-                                  0.0, 0, 65);
+  auto data = train::prepare_data({lafan1_clip(120), lafan1_clip(120, "obstacles1_subject5")}, 0.0,
+                                  "", 0.0, 0, 65);
   schedules::ScheduleOptions so;
   so.name = "transition";
   auto schedule = schedules::make_schedule(so);
@@ -249,8 +284,9 @@ TEST_CASE("training batches of the transition schedule end at the target keyfram
   }
 }
 
-TEST_CASE("FK positions of the pose vector equal the quaternion FK; the position loss is 0 on the truth",
-          "[recipe]") {
+TEST_CASE(
+    "FK positions of the pose vector equal the quaternion FK; the position loss is 0 on the truth",
+    "[recipe]") {
   const auto clip = lafan1_clip(20);
   const auto layout = train::FkLayout::from(*clip.skeleton, clip.schema);
   const auto matrix_fk = train::fk_positions(clip.pose.to(torch::kDouble), layout);
@@ -273,16 +309,17 @@ TEST_CASE("FK positions of the pose vector equal the quaternion FK; the position
   CHECK(pose.grad().abs().sum().item<double>() > 0);
 }
 
-TEST_CASE("time features hold w_t and the gap's length; the encoder gets D + 3 inputs", "[recipe]") {
+TEST_CASE("time features hold w_t and the gap's length; the encoder gets D + 3 inputs",
+          "[recipe]") {
   auto poses = torch::randn({1, 8, 6});
   auto keymask = rig::keymask_from_indices({0, 3, 7}, 8).unsqueeze(0);
   auto batch = rig::make_masked_batch(poses, keymask, torch::tensor({8}, torch::kLong));
   auto s0 = models::with_time_features(batch.s0, batch);
   REQUIRE(s0.sizes() == torch::IntArrayRef({1, 8, 9}));
-  CHECK(s0[0][2][7].item<float>() == Approx(2.0 / 3.0));                // w at t = 2 in gap 0..3
-  CHECK(s0[0][2][8].item<float>() == Approx(std::log1p(3.0) / 4.0));   // gap length 3
-  CHECK(s0[0][5][8].item<float>() == Approx(std::log1p(4.0) / 4.0));   // gap 3..7
-  CHECK(s0[0][3][7].item<float>() == 0.0f);                             // a keypose
+  CHECK(s0[0][2][7].item<float>() == Approx(2.0 / 3.0));              // w at t = 2 in gap 0..3
+  CHECK(s0[0][2][8].item<float>() == Approx(std::log1p(3.0) / 4.0));  // gap length 3
+  CHECK(s0[0][5][8].item<float>() == Approx(std::log1p(4.0) / 4.0));  // gap 3..7
+  CHECK(s0[0][3][7].item<float>() == 0.0f);                           // a keypose
   config::ModelConfig c;
   c.encoder.bilstm.hidden = 8;
   c.encoder.bilstm.layers = 1;
@@ -293,7 +330,8 @@ TEST_CASE("time features hold w_t and the gap's length; the encoder gets D + 3 i
   CHECK(model->forward(batch).p_pred.sizes() == torch::IntArrayRef({1, 8, 6}));
 }
 
-TEST_CASE("the AIS interpolation prior starts at linear interpolation between the keyposes", "[recipe]") {
+TEST_CASE("the AIS interpolation prior starts at linear interpolation between the keyposes",
+          "[recipe]") {
   auto c = prior_config();
   const auto schema = rotation_and_translation();
   torch::manual_seed(0);
@@ -310,10 +348,12 @@ TEST_CASE("the AIS interpolation prior starts at linear interpolation between th
   // Without the prior, alpha is whatever the MLP starts at.
   c.head.interpolation_prior = false;
   auto plain = models::build_model(c, schema);
-  CHECK(!torch::allclose(plain->forward(batch).alpha.masked_select(between), w.masked_select(between), 0, 1e-2));
+  CHECK(!torch::allclose(plain->forward(batch).alpha.masked_select(between),
+                         w.masked_select(between), 0, 1e-2));
 }
 
-TEST_CASE("re-centring on the mean keypose: translating every key translates the prediction", "[recipe]") {
+TEST_CASE("re-centring on the mean keypose: translating every key translates the prediction",
+          "[recipe]") {
   // With model.recentre, the network sees translation slots relative to the keyposes' mean, so a
   // rigid shift of the keys shifts a direct head's prediction by exactly that shift. Without it
   // the same shift changes what the network sees, and the prediction does not follow.
@@ -353,7 +393,8 @@ TEST_CASE("re-centring on the mean keypose: translating every key translates the
   CHECK(models::build_model(c, schema)->options.recentred() == std::vector<int64_t>{6, 7, 8});
 }
 
-TEST_CASE("the FK position loss reduced per sequence is the mean of each sequence's own loss", "[recipe]") {
+TEST_CASE("the FK position loss reduced per sequence is the mean of each sequence's own loss",
+          "[recipe]") {
   const auto clip = lafan1_clip(12);
   const auto layout = train::FkLayout::from(*clip.skeleton, clip.schema);
   const auto std = train::fk_position_std({clip.pose}, layout);
@@ -369,7 +410,8 @@ TEST_CASE("the FK position loss reduced per sequence is the mean of each sequenc
         .item<double>();
   };
   const double per_sequence =
-      train::fk_position_l1(pred, gt, layout, std, mask, train::LossReduction::kSequences).item<double>();
+      train::fk_position_l1(pred, gt, layout, std, mask, train::LossReduction::kSequences)
+          .item<double>();
   CHECK(per_sequence == Approx((one(0) + one(1)) / 2.0).epsilon(1e-5));
   const double per_frame = train::fk_position_l1(pred, gt, layout, std, mask).item<double>();
   CHECK(per_frame == Approx((12 * one(0) + 4 * one(1)) / 16.0).epsilon(1e-5));
@@ -404,12 +446,14 @@ TEST_CASE("AIS residual synthesis: a gated offset from the learned interpolation
     out = model->forward(batch);
     const auto between = (~batch.keymask).unsqueeze(-1).expand_as(out.p_pred);
     const auto blend = out.p_interp + out.beta * (out.p_synth - out.p_interp);
-    CHECK(torch::allclose(out.p_pred.masked_select(between), blend.masked_select(between), 0, 1e-5));
+    CHECK(
+        torch::allclose(out.p_pred.masked_select(between), blend.masked_select(between), 0, 1e-5));
     CHECK(!torch::allclose(out.p_synth, out.p_interp, 0, 1e-3));
   }
 }
 
-TEST_CASE("the spline interpolation path starts the learned heads at the spline baseline", "[recipe]") {
+TEST_CASE("the spline interpolation path starts the learned heads at the spline baseline",
+          "[recipe]") {
   const auto schema = rotation_and_translation();
   auto poses = torch::randn({2, 12, 9});
   const auto batch = three_keyposes(poses);
@@ -431,16 +475,22 @@ TEST_CASE("the spline interpolation path starts the learned heads at the spline 
     // alpha = w_t at the start, so p_interp is the spline; keyposes stay exact.
     CHECK(torch::allclose(out.p_interp, spline, 0, 1e-5));
     CHECK(torch::equal(out.p_pred.masked_select(~between), poses.masked_select(~between)));
-    if (head != "ais") CHECK(torch::allclose(out.p_pred, spline, 0, 1e-5));  // zero offset / beta 0.5 of 0
+    if (head != "ais")
+      CHECK(torch::allclose(out.p_pred, spline, 0, 1e-5));  // zero offset / beta 0.5 of 0
     // alpha still learns: the loss reaches MLP^alpha through the spline path.
     (out.p_pred - poses).abs().sum().backward();
-    CHECK(model->head->named_parameters()["mlp_alpha.layers.0.weight"].grad().abs().sum().item<double>() > 0);
+    CHECK(model->head->named_parameters()["mlp_alpha.layers.0.weight"]
+              .grad()
+              .abs()
+              .sum()
+              .item<double>() > 0);
     // Away from initialisation p_interp = spline + lerp(alpha) - lerp(w): alpha retimes the spline.
     torch::NoGradGuard no_grad;
     for (auto& p : model->parameters()) p.add_(torch::randn_like(p) * 0.3);
     out = model->forward(batch);
     const auto retimed = spline + (batch.p_next - batch.p_prev) * (out.alpha - w);
-    CHECK(torch::allclose(out.p_interp.masked_select(between), retimed.masked_select(between), 0, 1e-5));
+    CHECK(torch::allclose(out.p_interp.masked_select(between), retimed.masked_select(between), 0,
+                          1e-5));
   }
   // Slots constant in the training data are predicted on the head's fixed path: the spline too.
   {
@@ -477,7 +527,8 @@ TEST_CASE("the spline interpolation path starts the learned heads at the spline 
   CHECK(torch::allclose(model->forward(batch).p_pred, blender, 0, 1e-5));
 }
 
-TEST_CASE("the spline gate scales the spline's offset by gamma = 1 + MLP(h), starting at 1", "[recipe]") {
+TEST_CASE("the spline gate scales the spline's offset by gamma = 1 + MLP(h), starting at 1",
+          "[recipe]") {
   const auto schema = rotation_and_translation();
   auto poses = torch::randn({2, 12, 9});
   const auto batch = three_keyposes(poses);
@@ -508,17 +559,21 @@ TEST_CASE("the spline gate scales the spline's offset by gamma = 1 + MLP(h), sta
   }
 }
 
-TEST_CASE("facing the root forward turns a window as the LaFAN1 benchmark prepares its windows", "[recipe]") {
+TEST_CASE("facing the root forward turns a window as the LaFAN1 benchmark prepares its windows",
+          "[recipe]") {
   const auto clip = lafan1_clip(200);
   eval::Lafan1Skeleton skeleton;
   // The benchmark's own preprocessing (quaternions, mean root XZ, +X at frame past-1 = 9).
-  const auto bench = eval::lafan1_windows({testing::data_dir() + "/lafan1/ground1_subject5.bvh"}, 65, 40, 10, &skeleton);
+  const auto bench = eval::lafan1_windows({testing::data_dir() + "/lafan1/ground1_subject5.bvh"},
+                                          65, 40, 10, &skeleton);
   const int root_t = clip.schema.slice("Hips", "translate").offset;
   for (int64_t w = 0; w < 3; ++w) {
     const int64_t start = bench.starts[static_cast<size_t>(w)];
-    const auto window = rig::make_root_relative(clip.pose.narrow(0, start, 65), clip.schema, clip.root_controller);
+    const auto window =
+        rig::make_root_relative(clip.pose.narrow(0, start, 65), clip.schema, clip.root_controller);
     const auto ours = rig::face_root_forward(window, clip.schema, clip.root_controller, 9);
-    auto theirs = eval::lafan1_to_pose(bench.local_quats[w], bench.root_positions[w], skeleton, clip.schema);
+    auto theirs =
+        eval::lafan1_to_pose(bench.local_quats[w], bench.root_positions[w], skeleton, clip.schema);
     theirs = rig::make_root_relative(theirs, clip.schema, clip.root_controller).to(torch::kFloat);
     INFO("window " << w << " at frame " << start);
     CHECK((ours - window).abs().max().item<double>() > 0.1);  // it did turn
@@ -529,15 +584,18 @@ TEST_CASE("facing the root forward turns a window as the LaFAN1 benchmark prepar
                           theirs.index({torch::indexing::Slice(), rotations}), 0, 1e-4));
     CHECK(torch::allclose(ours.narrow(1, root_t, 3), theirs.narrow(1, root_t, 3), 0, 1e-2));  // cm
     // Turning a window that already faces +X changes nothing.
-    CHECK(torch::allclose(rig::face_root_forward(ours, clip.schema, clip.root_controller, 9), ours, 0, 1e-5));
+    CHECK(torch::allclose(rig::face_root_forward(ours, clip.schema, clip.root_controller, 9), ours,
+                          0, 1e-5));
   }
   rig::RigSchema translation_only({{"root", {{"translate", rig::AttributeKind::kTranslation}}}});
   CHECK_THROWS_WITH(rig::face_root_forward(torch::zeros({4, 3}), translation_only, 0, 1),
                     Catch::Contains("root controller 'root' has no rotation"));
 }
 
-TEST_CASE("data.facing_frame turns the training windows and refits the normaliser on them", "[recipe]") {
-  std::vector<rig::Clip> clips = {lafan1_clip(120, "ground1_subject5"), lafan1_clip(120, "obstacles1_subject5")};
+TEST_CASE("data.facing_frame turns the training windows and refits the normaliser on them",
+          "[recipe]") {
+  std::vector<rig::Clip> clips = {lafan1_clip(120, "ground1_subject5"),
+                                  lafan1_clip(120, "obstacles1_subject5")};
   auto data = train::prepare_data(clips, 0.0, "obstacles1", 0.0, 0, 50);
   const auto before = data.normalizer.denormalise(train::window_pose(data, data.train[0], 30, 50));
   train::set_facing_frame(data, 9, 50);
@@ -553,8 +611,9 @@ TEST_CASE("data.facing_frame turns the training windows and refits the normalise
   // Turning it off gives the windows and the statistics of before.
   train::set_facing_frame(data, -1, 50);
   CHECK(data.facing_frame == -1);
-  CHECK(torch::allclose(data.normalizer.denormalise(train::window_pose(data, data.train[0], 30, 50)), before, 0,
-                        1e-3));
+  CHECK(
+      torch::allclose(data.normalizer.denormalise(train::window_pose(data, data.train[0], 30, 50)),
+                      before, 0, 1e-3));
   const auto plain = train::training_windows(data, 50);
   CHECK(torch::allclose(rig::Normalizer::fit(plain, data.schema).normalise(plain[0]),
                         data.normalizer.normalise(plain[0]), 0, 1e-6));

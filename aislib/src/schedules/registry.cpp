@@ -46,7 +46,8 @@ void ScheduleOptions::validate() const {
   }
   if (transition.context < 1)
     errors.push_back(fmt::format("transition.context must be >= 1 (got {})", transition.context));
-  check_gap_range("transition", transition.min_gap, transition.max_gap, transition.weighting, errors);
+  check_gap_range("transition", transition.min_gap, transition.max_gap, transition.weighting,
+                  errors);
   check_random_gap_options(random_gap, errors);
   if (!errors.empty()) {
     throw core::Error(core::ErrorClass::kConfig,
@@ -58,11 +59,12 @@ std::string ScheduleOptions::to_string() const {
   return fmt::format(
       "name={} augmentation={} ratio={} interval={} lafan1_gap={} lafan1_context={} "
       "transition=(context={} min_gap={} max_gap={} weighting={}) "
-      "random_gap=(probability={} min_gap={} max_gap={} weighting={} dense_context={}) dba=({})",
+      "random_gap=(probability={} min_gap={} max_gap={} weighting={} dense_context={} truncate={}) "
+      "dba=({})",
       name, augmentation, ratio, interval, lafan1_gap, lafan1_context, transition.context,
       transition.min_gap, transition.max_gap, transition.weighting, random_gap.probability,
       random_gap.min_gap, random_gap.max_gap, random_gap.weighting, random_gap.dense_context,
-      dba.to_string());
+      random_gap.truncate, dba.to_string());
 }
 
 ScheduleRegistry& ScheduleRegistry::instance() {
@@ -111,10 +113,11 @@ SchedulePtr ScheduleRegistry::create(const ScheduleOptions& options) const {
   if (options.augmentation > 0 && schedule->truncates()) {
     // Augmentation edits keys over the whole sequence (and adds its last frame), which would undo
     // the truncation.
-    throw core::Error(core::ErrorClass::kConfig,
-                      fmt::format("schedule '{}' ends the sequence at its last keypose: it takes no augmentation "
-                                  "(got augmentation {})",
-                                  schedule->name(), options.augmentation));
+    throw core::Error(
+        core::ErrorClass::kConfig,
+        fmt::format("schedule '{}' ends the sequence at its last keypose: it takes no augmentation "
+                    "(got augmentation {})",
+                    schedule->name(), options.augmentation));
   }
   if (options.augmentation > 0) {
     schedule = std::make_shared<AugmentedSchedule>(
@@ -140,9 +143,10 @@ void register_builtin_schedules(ScheduleRegistry& registry) {
                [](const ScheduleOptions& o) {
                  return std::make_shared<Lafan1Schedule>(o.lafan1_gap, o.lafan1_context);
                });
-  registry.add("transition",
-               "LaFAN1's training layout: context 0..C-1, a sampled gap n, the target C+n, no future",
-               [](const ScheduleOptions& o) { return std::make_shared<TransitionSchedule>(o.transition); });
+  registry.add(
+      "transition",
+      "LaFAN1's training layout: context 0..C-1, a sampled gap n, the target C+n, no future",
+      [](const ScheduleOptions& o) { return std::make_shared<TransitionSchedule>(o.transition); });
   registry.add("production", "the keyposes stored with the clip (animator's or block keys)",
                [](const ScheduleOptions&) { return std::make_shared<ProductionSchedule>(); });
 }

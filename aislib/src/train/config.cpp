@@ -52,13 +52,15 @@ DataConfig read_data(Section s) {
   c.split_seed = static_cast<uint64_t>(s.integer("split_seed", 0, Bounds<int64_t>::at_least(0)));
   c.mirror = s.boolean("mirror", c.mirror);
   c.mirror_world_axis = s.choice("mirror_world_axis", c.mirror_world_axis, {"x", "y", "z"}, "axis");
-  c.mirror_local_axis = s.choice("mirror_local_axis", c.mirror_local_axis, {"auto", "x", "y", "z"}, "axis");
+  c.mirror_local_axis =
+      s.choice("mirror_local_axis", c.mirror_local_axis, {"auto", "x", "y", "z"}, "axis");
   c.facing_frame = s.integer("facing_frame", c.facing_frame, Bounds<int64_t>::between(-1, 100000));
   if (c.facing_frame >= c.window) {
     s.report("facing_frame", "must be below data.window (" + std::to_string(c.window) + "), got " +
                                  std::to_string(c.facing_frame));
   }
-  if (c.source == "files" && c.paths.empty()) s.report("paths", "data.source is 'files' but no paths are given");
+  if (c.source == "files" && c.paths.empty())
+    s.report("paths", "data.source is 'files' but no paths are given");
   s.finish();
   return c;
 }
@@ -71,22 +73,27 @@ TrainConfig read_train(Section s) {
   c.optim.optimizer = o.choice("optimizer", c.optim.optimizer, {"adam", "adamw"}, "optimizer");
   c.optim.lr = o.number("lr", c.optim.lr, Bounds<double>{0.0, 10.0, false});
   if (o.has("lr") && c.optim.lr <= 0) o.report("lr", "must be > 0");
-  c.optim.weight_decay = o.number("weight_decay", c.optim.weight_decay, Bounds<double>::at_least(0.0));
+  c.optim.weight_decay =
+      o.number("weight_decay", c.optim.weight_decay, Bounds<double>::at_least(0.0));
   c.optim.beta1 = o.number("beta1", c.optim.beta1, Bounds<double>::half_open(0.0, 1.0));
   c.optim.beta2 = o.number("beta2", c.optim.beta2, Bounds<double>::half_open(0.0, 1.0));
-  c.optim.warmup_steps = o.integer("warmup_steps", c.optim.warmup_steps, Bounds<int64_t>::at_least(0));
-  c.optim.lr_schedule = o.choice("lr_schedule", c.optim.lr_schedule, {"cosine", "step", "constant"}, "lr schedule");
+  c.optim.warmup_steps =
+      o.integer("warmup_steps", c.optim.warmup_steps, Bounds<int64_t>::at_least(0));
+  c.optim.lr_schedule =
+      o.choice("lr_schedule", c.optim.lr_schedule, {"cosine", "step", "constant"}, "lr schedule");
   c.optim.step_every = o.integer("step_every", c.optim.step_every, Bounds<int64_t>::at_least(1));
-  c.optim.step_gamma = o.number("step_gamma", c.optim.step_gamma, Bounds<double>::between(0.0, 1.0));
-  c.optim.min_lr_ratio = o.number("min_lr_ratio", c.optim.min_lr_ratio, Bounds<double>::between(0.0, 1.0));
+  c.optim.step_gamma =
+      o.number("step_gamma", c.optim.step_gamma, Bounds<double>::between(0.0, 1.0));
+  c.optim.min_lr_ratio =
+      o.number("min_lr_ratio", c.optim.min_lr_ratio, Bounds<double>::between(0.0, 1.0));
   c.optim.grad_clip = o.number("grad_clip", c.optim.grad_clip, Bounds<double>::at_least(0.0));
   o.finish();
   c.loss = s.choice("loss", c.loss, {"uncertainty", "l1"}, "loss");
   c.loss_frames = s.choice("loss_frames", c.loss_frames, {"all", "non_keyposes"}, "loss frame set");
-  c.loss_reduction = s.choice("loss_reduction", c.loss_reduction, {"frames", "sequences", "inverse_length"}, "loss reduction");
+  c.loss_reduction = s.choice("loss_reduction", c.loss_reduction,
+                              {"frames", "sequences", "inverse_length"}, "loss reduction");
   c.fk_loss_weight = s.number("fk_loss_weight", c.fk_loss_weight, Bounds<double>::at_least(0.0));
-  c.val_metric = s.choice("val_metric", c.val_metric, val_metric_names(),
-                           "validation metric");
+  c.val_metric = s.choice("val_metric", c.val_metric, val_metric_names(), "validation metric");
   c.val_every = s.integer("val_every", c.val_every, Bounds<int64_t>::at_least(1));
   c.val_at_start = s.boolean("val_at_start", c.val_at_start);
   c.log_every = s.integer("log_every", c.log_every, Bounds<int64_t>::at_least(1));
@@ -128,7 +135,9 @@ YAML::Node merge(const YAML::Node& base, const YAML::Node& over) {
 }
 
 YAML::Node load_with_defaults(const std::string& path, int depth) {
-  if (depth > 16) throw core::Error(core::ErrorClass::kConfig, path + ": defaults nested deeper than 16 files (a cycle?)");
+  if (depth > 16)
+    throw core::Error(core::ErrorClass::kConfig,
+                      path + ": defaults nested deeper than 16 files (a cycle?)");
   YAML::Node node;
   try {
     node = YAML::Load(core::read_text_file(path));
@@ -170,7 +179,8 @@ void read_gap_range(Section& s, int64_t& min_gap, int64_t& max_gap, std::string&
   max_gap = s.integer("max_gap", max_gap, Bounds<int64_t>::at_least(1));
   weighting = s.choice("weighting", weighting, {"uniform", "inverse"}, "weighting");
   if (max_gap < min_gap) {
-    s.report("max_gap", "must be >= min_gap (" + std::to_string(min_gap) + "), got " + std::to_string(max_gap));
+    s.report("max_gap", "must be >= min_gap (" + std::to_string(min_gap) + "), got " +
+                            std::to_string(max_gap));
   }
 }
 }  // namespace
@@ -192,13 +202,18 @@ schedules::ScheduleOptions read_schedule_options(Section s) {
       rg.number("probability", o.random_gap.probability, Bounds<double>::between(0.0, 1.0));
   read_gap_range(rg, o.random_gap.min_gap, o.random_gap.max_gap, o.random_gap.weighting);
   o.random_gap.dense_context = rg.boolean("dense_context", o.random_gap.dense_context);
+  o.random_gap.truncate = rg.boolean("truncate", o.random_gap.truncate);
   rg.finish();
   Section d = s.section("dba");
   o.dba.sigma0 = d.number("sigma0", o.dba.sigma0, Bounds<double>{0.01, 1000.0, false});
-  o.dba.num_scales = static_cast<int>(d.integer("num_scales", o.dba.num_scales, Bounds<int64_t>::between(1, 64)));
-  o.dba.min_scales = static_cast<int>(d.integer("min_scales", o.dba.min_scales, Bounds<int64_t>::between(1, 64)));
-  o.dba.rest_threshold = d.number("rest_threshold", o.dba.rest_threshold, Bounds<double>::at_least(0.0));
-  o.dba.track_radius = d.number("track_radius", o.dba.track_radius, Bounds<double>{0.0, 1000.0, false});
+  o.dba.num_scales =
+      static_cast<int>(d.integer("num_scales", o.dba.num_scales, Bounds<int64_t>::between(1, 64)));
+  o.dba.min_scales =
+      static_cast<int>(d.integer("min_scales", o.dba.min_scales, Bounds<int64_t>::between(1, 64)));
+  o.dba.rest_threshold =
+      d.number("rest_threshold", o.dba.rest_threshold, Bounds<double>::at_least(0.0));
+  o.dba.track_radius =
+      d.number("track_radius", o.dba.track_radius, Bounds<double>{0.0, 1000.0, false});
   o.dba.min_gap = d.integer("min_gap", o.dba.min_gap, Bounds<int64_t>::at_least(1));
   d.finish();
   if (o.augmentation > 0) {
@@ -236,7 +251,8 @@ nlohmann::json schedule_to_json(const schedules::ScheduleOptions& o) {
             {"min_gap", o.random_gap.min_gap},
             {"max_gap", o.random_gap.max_gap},
             {"weighting", o.random_gap.weighting},
-            {"dense_context", o.random_gap.dense_context}}},
+            {"dense_context", o.random_gap.dense_context},
+            {"truncate", o.random_gap.truncate}}},
           {"dba",
            {{"sigma0", o.dba.sigma0},
             {"num_scales", o.dba.num_scales},
@@ -250,7 +266,8 @@ RunConfig read_run_config(const config::Document& doc, const std::vector<std::st
   config::Diagnostics diag;
   Section root = doc.root(diag);
   RunConfig c;
-  c.name = config::path_component(root, "name", c.name, /*nested=*/true);  // the default run directory is runs/<name>
+  c.name = config::path_component(root, "name", c.name,
+                                  /*nested=*/true);  // the default run directory is runs/<name>
   for (const auto& key : allow) root.allow(key);
   root.allow("defaults");
   c.data = read_data(root.section("data"));
@@ -264,12 +281,14 @@ RunConfig read_run_config(const config::Document& doc, const std::vector<std::st
   // where a path relative to the working directory would be resolved against the run directory.
   if (!root.base_dir().empty()) {
     auto resolve = [&](std::string& p) {
-      if (!p.empty() && !fs::path(p).is_absolute()) p = fs::absolute(fs::path(root.base_dir()) / p).lexically_normal().string();
+      if (!p.empty() && !fs::path(p).is_absolute())
+        p = fs::absolute(fs::path(root.base_dir()) / p).lexically_normal().string();
     };
     for (auto& p : c.data.paths) resolve(p);
     resolve(c.eval.lafan1_folder);
   }
-  if (c.eval.lafan1_folder.empty() && !c.data.paths.empty()) c.eval.lafan1_folder = c.data.paths.front();
+  if (c.eval.lafan1_folder.empty() && !c.data.paths.empty())
+    c.eval.lafan1_folder = c.data.paths.front();
   diag.throw_if_any(doc.source());
   return c;
 }
@@ -278,7 +297,8 @@ config::Document load_document(const std::string& path, const std::vector<std::s
   YAML::Node node = load_with_defaults(path, 0);
   YAML::Emitter out;
   out << node;
-  auto doc = config::Document::from_string(out.c_str(), path, fs::path(path).parent_path().string());
+  auto doc =
+      config::Document::from_string(out.c_str(), path, fs::path(path).parent_path().string());
   for (const auto& o : overrides) doc.set(o);
   return doc;
 }

@@ -21,6 +21,10 @@ struct RandomGapOptions {
   /// A window with the gap keeps every other frame as a keypose (dense context and future, as
   /// the LaFAN1 queries), not the random keys.
   bool dense_context = false;
+  /// A window with the gap ends at the gap's target keypose a+n+1: the frames after it are
+  /// dropped (Schedule::truncates), as in the LaFAN1 queries, which have no future. The other
+  /// windows keep every frame (their last one is a keypose).
+  bool truncate = false;
 };
 
 /// Appends to `errors` what is wrong with the options ("random_gap.probability must be in
@@ -29,7 +33,9 @@ void check_random_gap_options(const RandomGapOptions& options, std::vector<std::
 
 /// random_keys(N, ratio); then, with the given probability, a gap length n is drawn and a start
 /// a uniformly in [0, N-2-n]: the keys inside (a, a+n+1) are removed and a, a+n+1 are added, so
-/// exactly n frames between two keyposes are missing there (with dense_context, only those n). Throws DataError when N < 3.
+/// exactly n frames between two keyposes are missing there (with dense_context, only those n);
+/// with truncate, the keys after a+n+1 are removed, so the gap's target is the last keypose.
+/// Throws DataError when N < 3.
 std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio,
                                      const RandomGapOptions& options, Rng& rng);
 
@@ -40,6 +46,7 @@ class RandomGapSchedule : public Schedule {
   std::string describe() const override;
   bool deterministic() const override { return false; }
   std::vector<int64_t> select(const ScheduleInput& input, Rng& rng) const override;
+  bool truncates() const override { return options_.truncate; }
 
  private:
   double ratio_;
