@@ -338,8 +338,10 @@ TEST_CASE("table_sota.yaml validates at both scales: four systems, three of them
     REQUIRE(spec.runs.size() == 7);
     std::map<std::string, std::string> schedule, source, encoder;
     std::map<std::string, double> ratio;
+    std::map<std::string, schedules::RandomGapOptions> random_gap;
     for (const auto& [variant, cfg] : spec.runs) {
       schedule[variant] = cfg.schedule.name;
+      random_gap[variant] = cfg.schedule.random_gap;
       ratio[variant] = cfg.schedule.ratio;
       source[variant] = cfg.data.source;
       encoder[variant] = cfg.model.encoder.name;
@@ -353,11 +355,18 @@ TEST_CASE("table_sota.yaml validates at both scales: four systems, three of them
     for (const std::string row : {"ais_bilstm", "delta_interpolator", "citl"}) {
       CHECK(source[row] == "generated");
       CHECK(source[row + "@lafan1"] == "files");
-      // One schedule for every LaFAN1 row: the paper's random keyposes, r = 0.8.
-      CHECK(schedule[row + "@lafan1"] == "random");
+      // The paper's random keyposes, r = 0.8, on LaFAN1; CITL's direct synthesis also gets the
+      // queries' layout in half its windows (issue 19).
+      CHECK(schedule[row + "@lafan1"] == (row == "citl" ? "random_gap" : "random"));
       CHECK(ratio[row + "@lafan1"] == 0.8);
       CHECK(encoder[row + "@lafan1"] == encoder[row]);
     }
+    const auto& gap = random_gap["citl@lafan1"];
+    CHECK(gap.probability == 0.5);
+    CHECK(gap.dense_context);
+    CHECK(gap.truncate);
+    CHECK(gap.weighting == "inverse");
+    CHECK((gap.min_gap == 5 && gap.max_gap == 45));
     // Zero-V too: every learned model must beat holding the last keypose (issue 19).
     CHECK(spec.baselines == std::vector<std::string>{"zero_velocity", "slerp", "spline"});
   }
