@@ -15,16 +15,18 @@ namespace {
 void check(const RandomGapOptions& o) {
   std::vector<std::string> errors;
   check_random_gap_options(o, errors);
-  if (!errors.empty())
+  if (!errors.empty()) {
     throw core::Error(core::ErrorClass::kConfig, fmt::format("{}", fmt::join(errors, "; ")));
+  }
 }
 
 }  // namespace
 
 void check_random_gap_options(const RandomGapOptions& o, std::vector<std::string>& errors) {
-  if (!(o.probability >= 0 && o.probability <= 1))
+  if (!(o.probability >= 0 && o.probability <= 1)) {
     errors.push_back(
         fmt::format("random_gap.probability must be in [0, 1] (got {})", o.probability));
+  }
   check_gap_range("random_gap", o.min_gap, o.max_gap, o.weighting, errors);
 }
 
