@@ -55,16 +55,8 @@ std::vector<int64_t> random_gap_keys(int64_t num_frames, double ratio, const Ran
              keys.end());
   keys.push_back(a);
   keys.push_back(b);
-  if (o.truncate) {
-    // The sequence ends at the target b; finalize_keys would add N-1 back.
-    keys.erase(std::remove_if(keys.begin(), keys.end(), [&](int64_t k) { return k > b; }),
-               keys.end());
-    keys.push_back(0);
-    std::sort(keys.begin(), keys.end());
-    keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
-    return keys;
-  }
-  return finalize_keys(std::move(keys), num_frames);
+  // With truncate the sequence ends at the target b: finalize over its b + 1 frames.
+  return finalize_keys(std::move(keys), o.truncate ? b + 1 : num_frames);
 }
 
 RandomGapSchedule::RandomGapSchedule(double ratio, RandomGapOptions options)
@@ -79,8 +71,7 @@ RandomGapSchedule::RandomGapSchedule(double ratio, RandomGapOptions options)
 std::string RandomGapSchedule::describe() const {
   return fmt::format(
       "random_gap(ratio={}, probability={}, min_gap={}, max_gap={}, weighting={}, "
-      "dense_context={}, "
-      "truncate={})",
+      "dense_context={}, truncate={})",
       ratio_, options_.probability, options_.min_gap, options_.max_gap, options_.weighting,
       options_.dense_context, options_.truncate);
 }
