@@ -7,6 +7,8 @@ add_executable(aislib_tests ${TEST_SOURCES})
 set_source_files_properties(cpp/main.cpp cpp/test_bvh.cpp cpp/test_core.cpp cpp/test_curves.cpp
                             cpp/support_curves.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_link_libraries(aislib_tests PRIVATE aislib::aislib aislib_warnings Catch2::Catch2 nlohmann_json::nlohmann_json)
+# White-box tests of private kernels (models/bf16_panels.h) include them from the sources.
+target_include_directories(aislib_tests PRIVATE ${PROJECT_SOURCE_DIR}/aislib/src)
 # The checkout's paths only on support.cpp (testing::source_dir(), data_dir(), ais_binary()): as
 # definitions on every test source they would make each checkout's objects miss ccache.
 set_property(SOURCE cpp/support.cpp APPEND PROPERTY COMPILE_DEFINITIONS

@@ -1,6 +1,7 @@
 // GEMM precision (models/precision.h): names, the fallback where bf16 is not native, bf16
 // rounding against hand-computed patterns and torch's own conversion, bf16 GEMMs against products
 // of bf16-rounded operands, and the AIS-BiLSTM's forward and backward in bf16 against fp32.
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
@@ -16,6 +17,7 @@
 #include "aislib/models/threaded_gemm.h"
 #include "aislib/rig/masking.h"
 #include "aislib/train/config.h"
+#include "models/bf16_panels.h"
 #include "support.h"
 #include "support_files.h"
 
@@ -145,6 +147,45 @@ TEST_CASE("fp32 -> bf16 rounds to nearest, ties to even, and keeps NaN and infin
   models::round_to_bf16(x.data_ptr<float>(), ours.data(), 4096);
   const auto theirs = x.to(torch::kBFloat16).contiguous();
   CHECK(std::memcmp(ours.data(), theirs.data_ptr<at::BFloat16>(), 4096 * sizeof(uint16_t)) == 0);
+}
+
+TEST_CASE(
+    "fp32 -> bf16 of long arrays (32 at a time where the CPU converts natively) has the bits of "
+    "one value at a time in every position, subnormals included",
+    "[precision]") {
+  // Block 0 (elements 0-31): ties, NaN, infinities, -0 and the largest float; block 1 (32-63):
+  // the same and a subnormal, which the native conversion would flush to zero; block 2: random;
+  // then a tail of 5 that no block covers.
+  const std::vector<uint32_t> specials = {0x3f808000, 0x3f818000, 0x3f808001, 0x3f807fff,
+                                          0x80000000, 0x7f800000, 0xff800000, 0x7f7fffff,
+                                          0x7f800001, 0xffc00000};
+  torch::manual_seed(4);
+  const int64_t n = 3 * 32 + 5;
+  auto x = torch::randn({n}) * 3;
+  auto* xs = x.data_ptr<float>();
+  for (size_t i = 0; i < specials.size(); ++i) {
+    xs[3 * i] = from_bits(specials[i]);
+    xs[32 + 3 * i + 1] = from_bits(specials[i]);
+  }
+  xs[32 + 30] = from_bits(0x00012345);   // a subnormal: 1.04e-40
+  xs[32 + 31] = -from_bits(0x00010001);  // -9.2e-41: bf16 0x8001 (the native instruction: -0)
+  xs[n - 1] = from_bits(0x3f818000);
+  std::vector<uint16_t> ours(n);
+  models::round_to_bf16(xs, ours.data(), n);
+  for (int64_t i = 0; i < n; ++i) {
+    INFO("element " << i << " = " << xs[i]);
+    CHECK(ours[i] == bf16_bits(xs[i]));
+  }
+  CHECK(ours[62] != 0);  // the subnormal kept its value
+  CHECK(ours[63] == 0x8001);
+  // The non-NaN ones against torch's own conversion too.
+  const auto theirs = x.to(torch::kBFloat16).contiguous();
+  const auto* t = reinterpret_cast<const uint16_t*>(theirs.data_ptr<at::BFloat16>());
+  for (int64_t i = 0; i < n; ++i) {
+    if (std::isnan(xs[i])) continue;
+    INFO("element " << i << " = " << xs[i]);
+    CHECK(ours[i] == t[i]);
+  }
 }
 
 TEST_CASE("bf16 GEMMs multiply bf16-rounded operands with fp32 accumulation", "[precision]") {
@@ -279,6 +320,100 @@ TEST_CASE(
     INFO("tensor " << i << " (0: the prediction, then parameter gradients)");
     CHECK(relative_error(alone[i], in_batch[i]) < 1e-5);
   }
+}
+
+TEST_CASE(
+    "the bf16 panel kernel multiplies bf16-rounded operands with fp32 accumulation, at every "
+    "batch remainder and panel width, accumulating or not",
+    "[precision]") {
+  if (!models::bf16_panels_available()) {
+    WARN("no bf16 panel kernels here (no avx512_bf16, or a non-GCC or ASan build)");
+    return;
+  }
+  const int64_t depth = GENERATE(16, 64, 256), cols = GENERATE(16, 48, 256);
+  const int64_t batch = GENERATE(1, 13, 16);
+  const bool accumulate = GENERATE(false, true);
+  INFO("depth " << depth << ", cols " << cols << ", batch " << batch << ", accumulate "
+                << accumulate);
+  torch::manual_seed(static_cast<uint64_t>(depth * 1000 + cols + batch));
+  auto x = torch::randn({batch, depth}), m = torch::randn({depth, cols});
+  const auto c0 = torch::randn({batch, cols});
+  // M packed from its transpose's storage (the forward product's layout: M = W_hh^T).
+  const auto w = m.t().contiguous();
+  const auto panels = models::pack_bf16_panels(w.data_ptr<float>(), depth, cols, 1, depth);
+  std::vector<uint16_t> xb(static_cast<size_t>(batch * depth));
+  models::round_to_bf16(x.data_ptr<float>(), xb.data(), batch * depth);
+  auto out = c0.clone();
+  models::panel_gemm_bf16(panels.data(), xb.data(), out.data_ptr<float>(), batch, depth, cols,
+                          accumulate);
+  auto want = bf16_reference(x, m);
+  if (accumulate) want += c0.to(torch::kDouble);
+  CHECK(relative_error(out.to(torch::kDouble), want) < 1e-6);
+  CHECK(relative_error(out, torch::mm(x, m) + (accumulate ? c0 : torch::zeros_like(c0))) > 1e-4);
+}
+
+TEST_CASE(
+    "the Bi-LSTM's bf16 recurrent panel kernels give oneDNN's bf16 products, forward and "
+    "backward, at every batch remainder and panel width",
+    "[precision]") {
+  if (!models::bf16_panels_available()) {
+    WARN("no bf16 panel kernels here (no avx512_bf16, or a non-GCC or ASan build)");
+    return;
+  }
+  // H = 16: one 16-wide panel backward; 48: a pair and a single; 64: pairs only. Batch 13 takes
+  // the 8-, 4- and 1-row blocks.
+  const int64_t hidden = GENERATE(16, 48, 64);
+  INFO("hidden " << hidden);
+  const ThreadsRestored restore_threads;
+  torch::set_num_threads(1);
+  config::ModelConfig config;
+  config.encoder.name = "bilstm";
+  config.encoder.bilstm.hidden = hidden;
+  config.encoder.bilstm.layers = 2;
+  config.head.name = "ais";
+  config.rig.rotations = 2;
+  config.rig.translations = 1;
+  const auto schema = models::schema_from_config(config.rig);
+  torch::manual_seed(7);
+  const int64_t batch = 13, n = 20;
+  auto keymask = torch::rand({batch, n}) < 0.3;
+  keymask.select(1, 0).fill_(true);
+  keymask.select(1, n - 1).fill_(true);
+  const auto masked = rig::make_masked_batch(torch::rand({batch, n, schema.pose_dim()}) * 2 - 1,
+                                             keymask, torch::full({batch}, n, torch::kLong));
+  const auto weight = torch::randn({batch, n, schema.pose_dim()});
+  auto model = models::build_model(config, schema);
+  model->train();
+  auto run = [&] {
+    model->zero_grad();
+    const models::PrecisionGuard guard(Precision::kBf16);
+    auto y = model->forward(masked).p_pred;
+    (y * weight).sum().backward();
+    std::vector<torch::Tensor> out = {y.detach()};
+    for (const auto& param : model->parameters()) {
+      if (param.grad().defined()) out.push_back(param.grad().clone());
+    }
+    return out;
+  };
+  const auto panels = run();
+  std::vector<torch::Tensor> onednn;
+  {
+    const EnvSet off("AISLIB_BF16_PANELS", "0");
+    CHECK_FALSE(models::bf16_panels_available());
+    onednn = run();
+  }
+  REQUIRE(panels.size() == onednn.size());
+  bool any_bits_differ = false;
+  for (size_t i = 0; i < panels.size(); ++i) {
+    INFO("tensor " << i << " (0: the prediction, then parameter gradients)");
+    // The same bf16 products (each kernel within 1e-7 of exact, above), fp32 sums in another
+    // order. That last-bit difference in h or a gate grad flips the bf16 rounding of a few
+    // operands of the next step (a 2^-8 jump each), so the two drift apart by up to 3e-4 here
+    // (H = 64), still far below bf16 against fp32 (1e-2) or a wrong layout (1).
+    CHECK(relative_error(panels[i], onednn[i]) < 2e-3);
+    any_bits_differ = any_bits_differ || !torch::equal(panels[i], onednn[i]);
+  }
+  CHECK(any_bits_differ);  // the switch did change the kernels
 }
 
 TEST_CASE(

@@ -12,6 +12,7 @@
 
 #include "aislib/models/precision.h"
 #include "aislib/models/threaded_gemm.h"
+#include "bf16_panels.h"
 #include "vector_math.h"
 
 namespace aislib::models {
@@ -184,20 +185,24 @@ bool use_panels(int64_t batch, int64_t hidden) { return batch >= 2 && hidden % 8
 // (M = W_hh) where those take the panel kernels; or, in bf16, a bf16 copy of W_hh and a bf16
 // buffer for the step's left operand (h_{t-1} forward, the gate grads backward).
 //
-// bf16 takes oneDNN's GEMM at every size. A rule that kept the recurrent products fp32 below 96
-// units was measured and dropped: at H = 64, batch 16, one thread, a step alone on the machine
-// took 11.1 ms with bf16 products against 9.2 with fp32 ones, but with two such processes side by
-// side (ais run --jobs 2, how the small scales run) 10.0 against 10.8, and Table (a)'s quick sweep
-// ran in 3 min 51 s against 4 min 15 s. From 96 units on bf16 is faster either way (at H = 256 on
-// two threads, 167 against 203 ms).
+// bf16 takes the bf16 panel kernels (bf16_panels.h: W_hh rounded and packed once per pass) where
+// they run and H is a multiple of 16, else oneDNN's GEMM, which repacks W_hh on every step's call.
+// (Before the panel kernels, a rule that kept the recurrent products fp32 below 96 units was
+// measured and dropped: at H = 64 with two processes side by side, as --jobs 2 runs the small
+// scales, oneDNN's bf16 products were still the faster.)
 class RecurrentWeights {
  public:
   RecurrentWeights(const float* w, int64_t batch, int64_t hidden, bool backward, bool bf16)
       : w_(w), batch_(batch), hidden_(hidden) {
     if (bf16) {
+      operand_.resize(static_cast<size_t>(batch * 4 * hidden));
+      if (batch >= 2 && bf16_panels_fit(hidden, 4 * hidden) && bf16_panels_available()) {
+        bf16_panels_ = backward ? pack_bf16_panels(w, 4 * hidden, hidden, hidden, 1)
+                                : pack_bf16_panels(w, hidden, 4 * hidden, 1, hidden);
+        return;
+      }
       w_bf16_.resize(static_cast<size_t>(4 * hidden * hidden));
       round_to_bf16(w, w_bf16_.data(), 4 * hidden * hidden);
-      operand_.resize(static_cast<size_t>(batch * 4 * hidden));
     } else if (use_panels(batch, hidden)) {
       panels_ = backward ? pack_panels(w, 4 * hidden, hidden, hidden, 1)
                          : pack_panels(w, hidden, 4 * hidden, 1, hidden);
@@ -207,6 +212,11 @@ class RecurrentWeights {
   // out[B, 4H] += h[B, H] W^T.
   void forward(const float* h, float* out) {
     const int64_t hidden = hidden_, batch = batch_;
+    if (!bf16_panels_.empty()) {
+      round_to_bf16(h, operand_.data(), batch * hidden);
+      return panel_gemm_bf16(bf16_panels_.data(), operand_.data(), out, batch, hidden, 4 * hidden,
+                             /*accumulate=*/true);
+    }
     if (!w_bf16_.empty()) {
       round_to_bf16(h, operand_.data(), batch * hidden);
       return gemm_bf16(false, true, batch, 4 * hidden, hidden, 1.0f, operand_.data(), hidden,
@@ -227,10 +237,15 @@ class RecurrentWeights {
   // out[B, H] = g[B, 4H] W: the recurrent part of dh_{t-1}.
   void backward(const float* g, float* out) {
     const int64_t hidden = hidden_, batch = batch_;
+    if (!bf16_panels_.empty()) {
+      round_to_bf16(g, operand_.data(), batch * 4 * hidden);
+      return panel_gemm_bf16(bf16_panels_.data(), operand_.data(), out, batch, 4 * hidden, hidden,
+                             /*accumulate=*/false);
+    }
     if (!w_bf16_.empty()) {
       round_to_bf16(g, operand_.data(), batch * 4 * hidden);
-      return gemm_bf16(false, false, batch, hidden, 4 * hidden, 1.0f, operand_.data(),
-                       4 * hidden, w_bf16_.data(), hidden, 0.0f, out, hidden);
+      return gemm_bf16(false, false, batch, hidden, 4 * hidden, 1.0f, operand_.data(), 4 * hidden,
+                       w_bf16_.data(), hidden, 0.0f, out, hidden);
     }
     if (!panels_.empty()) {
       return panel_gemm(panels_.data(), g, out, batch, 4 * hidden, hidden, /*accumulate=*/false);
@@ -248,7 +263,7 @@ class RecurrentWeights {
   const float* w_;
   int64_t batch_, hidden_;
   std::vector<float> panels_;
-  std::vector<uint16_t> w_bf16_, operand_;
+  std::vector<uint16_t> w_bf16_, bf16_panels_, operand_;
 };
 
 // The elementwise part of one step for one batch row (torch's LSTM cell, gate order i, f, g, o):

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "aislib/models/precision.h"
+#include "bf16_panels.h"
 
 // oneDNN's C API GEMM (libdnnl.so.2, which libtorch itself links; Debian ships no headers).
 // Row-major; returns dnnl_status_t, 0 = success.
@@ -20,17 +21,10 @@ extern "C" int dnnl_gemm_bf16bf16f32(char transa, char transb, int64_t m, int64_
 
 namespace aislib::models {
 
-// An AVX-512 clone (same integer arithmetic, so the same bits): every bf16 GEMM operand, the
-// recurrence's included, goes through this loop.
-__attribute__((target_clones("avx512f", "default"))) void round_to_bf16(const float* x,
-                                                                        uint16_t* out, int64_t n) {
-  for (int64_t i = 0; i < n; ++i) {
-    uint32_t bits = 0;
-    std::memcpy(&bits, x + i, sizeof bits);
-    const uint32_t rounded = (bits + 0x7fffU + ((bits >> 16) & 1U)) >> 16;
-    const bool nan = (bits & 0x7fffffffU) > 0x7f800000U;
-    out[i] = static_cast<uint16_t>(nan ? ((bits >> 16) | 0x40U) : rounded);
-  }
+// VCVTNE2PS2BF16 where the CPU has it (32 floats per instruction; a step rounds every bf16 GEMM
+// operand, the recurrence's included), then the integer rounding for the rest: the same bits.
+void round_to_bf16(const float* x, uint16_t* out, int64_t n) {
+  for (int64_t i = round_to_bf16_native(x, out, n); i < n; ++i) out[i] = round_one_to_bf16(x[i]);
 }
 
 void gemm_bf16(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, float alpha,

@@ -23,6 +23,12 @@ const std::vector<std::string>& precision_names();
 /// switch is read on every call, so tests can force the fallback.
 bool bf16_supported();
 
+/// Whether the Bi-LSTM's recurrent products in bf16 take aislib's own AVX512_BF16 panel kernels
+/// here (for H a multiple of 16 and batch >= 2; else oneDNN's GEMM, as every other bf16 product):
+/// a GCC x86-64 build on a CPU with avx512_bf16, and AISLIB_BF16_PANELS unset or not "0" (read
+/// on every call, so that tests and benchmarks can compare the two).
+bool bf16_panels_available();
+
 /// The precision a request gets here: bf16 falls back to fp32 where !bf16_supported(), with a
 /// warning that says why (`warning` gets its text; empty when there is no fallback).
 Precision resolve_precision(Precision requested, std::string* warning = nullptr);
