@@ -10,6 +10,14 @@ Each folder holds VARIANT/seedN/{eval.json,provenance.json,meta.json}, as `ais r
 A score is *within* when the bf16 seeds' mean lies in [min, max] of the fp32 seeds' values; the
 table also gives the difference of the means over its standard error (Welch), so that a mean just
 outside a narrow range can be told from a real shift.
+
+`--seeds-a` / `--seeds-b` keep only some seeds of each folder, and `--labels` names the two
+sides: the same rule applied to two disjoint sets of fp32 seeds (the same folder twice) shows how
+often it fails when nothing but the seed differs:
+
+    scripts/precision_quality.py --fp32 runs/precision6/fp32/lafan1/quick \
+        --bf16 runs/precision6/fp32/lafan1/quick --seeds-a 0,1,2 --seeds-b 3,4,5 \
+        --labels "fp32 seeds 0-2,fp32 seeds 3-5" --out ...
 """
 import argparse
 import json
@@ -36,14 +44,16 @@ def scores(eval_json):
     return out
 
 
-def read_sweep(root):
-    """{variant: [(seed, scores, train seconds, precision)]}."""
+def read_sweep(root, seeds=None):
+    """{variant: [(seed, scores, train seconds, precision)]}, only the seeds in `seeds` if given."""
     sweep = {}
     for variant in sorted(os.listdir(root)):
         vdir = os.path.join(root, variant)
         if not os.path.isdir(vdir):
             continue
         for seed_dir in sorted(os.listdir(vdir)):
+            if seeds is not None and seed_dir not in {f"seed{s}" for s in seeds}:
+                continue
             run = os.path.join(vdir, seed_dir)
             path = os.path.join(run, "eval.json")
             if not os.path.exists(path):
@@ -71,17 +81,24 @@ def main():
     ap.add_argument("--bf16", required=True, help="the bf16 sweep's EXPERIMENT/SCALE run folder")
     ap.add_argument("--out", required=True, help="markdown file to write")
     ap.add_argument("--title", default="fp32 against bf16 training")
+    ap.add_argument("--seeds-a", help="comma-separated seeds of --fp32 to keep (default: all)")
+    ap.add_argument("--seeds-b", help="comma-separated seeds of --bf16 to keep (default: all)")
+    ap.add_argument("--labels", default="fp32,bf16", help="names of the two sides, comma-separated")
     a = ap.parse_args()
-    fp32, bf16 = read_sweep(a.fp32), read_sweep(a.bf16)
+    la, lb = a.labels.split(",")
+    split = lambda s: None if s is None else [int(x) for x in s.split(",")]
+    fp32, bf16 = read_sweep(a.fp32, split(a.seeds_a)), read_sweep(a.bf16, split(a.seeds_b))
     variants = [v for v in fp32 if v in bf16]
     if not variants:
         sys.exit(f"no variant has finished runs in both {a.fp32} and {a.bf16}")
 
-    lines = [f"fp32 runs: `{a.fp32}`; bf16 runs: `{a.bf16}`.", "",
-             "| variant | set | metric | fp32 mean ± std | fp32 range | bf16 mean ± std | bf16 − fp32 | (bf16 − fp32) / se | within the fp32 range |",
+    lines = [f"{la} runs: `{a.fp32}`" + (f" (seeds {a.seeds_a})" if a.seeds_a else "")
+             + f"; {lb} runs: `{a.bf16}`" + (f" (seeds {a.seeds_b})" if a.seeds_b else "") + ".", "",
+             f"| variant | set | metric | {la} mean ± std | {la} range | {lb} mean ± std | {lb} − {la} | ({lb} − {la}) / se | within the {la} range |",
              "|---|---|---|---|---|---|---|---|---|"]
     within = total = 0
     outside = []
+    per_metric = {}  # metric -> [within, total]
     for v in variants:
         keys = sorted(set.intersection(*(set(r[1]) for r in fp32[v] + bf16[v])),
                       key=lambda k: (k[0], k[1]))
@@ -96,20 +113,24 @@ def main():
             ok = min(x) <= my <= max(x)
             within += ok
             total += 1
+            per_metric.setdefault(k[1], [0, 0])
+            per_metric[k[1]][0] += ok
+            per_metric[k[1]][1] += 1
             if not ok:
                 outside.append(f"{v} {k[0]} {k[1]}")
             lines.append(f"| {v} | {k[0]} | {k[1].upper()} | {fmt(mx)} ± {fmt(sx)} | "
                          f"{fmt(min(x))} – {fmt(max(x))} | {fmt(my)} ± {fmt(sy)} | {my - mx:+.4f} | "
                          f"{z:+.2f} | {'yes' if ok else '**no**'} |")
-    lines += ["", "| variant | seeds fp32 / bf16 | precision recorded (meta.json) | training s per run, fp32 | bf16 | fp32 / bf16 |",
+    lines += ["", f"| variant | seeds {la} / {lb} | precision recorded (meta.json) | training s per run, {la} | {lb} | {la} / {lb} |",
               "|---|---|---|---|---|---|"]
     for v in variants:
         tx = statistics.mean(r[2] for r in fp32[v])
         ty = statistics.mean(r[2] for r in bf16[v])
         precisions = "/".join(sorted({r[3] for r in fp32[v]})) + " ; " + "/".join(sorted({r[3] for r in bf16[v]}))
         lines.append(f"| {v} | {len(fp32[v])} / {len(bf16[v])} | {precisions} | {tx:.1f} | {ty:.1f} | {tx / ty:.2f}x |")
-    lines += ["", f"**{within} of {total}** bf16 means lie within the fp32 seeds' range"
-              + (f"; outside: {', '.join(outside)}." if outside else ".")]
+    lines += ["", f"**{within} of {total}** {lb} means lie within the {la} range"
+              + (f"; outside: {', '.join(outside)}." if outside else "."),
+              "", "By metric: " + "; ".join(f"{m.upper()} {w} of {t}" for m, (w, t) in sorted(per_metric.items())) + "."]
     write_markdown(a.out, "precision_quality.py", "\n".join(lines) + "\n", heading=a.title)
     print("\n".join(lines))
 
