@@ -6,8 +6,9 @@
 #
 #   bench/precision_ab.sh [BUILD_DIR=build] [PAIRS=3] [STEPS=6] [OUT=results/precision_ab.md]
 #
-# Environment: THREADS (default 2), WARMUP (default 2). Needs -DAISLIB_BUILD_BENCH=ON. The
-# machine is shared: each row carries the load; read the ratios, which alternate, not the times.
+# Environment: THREADS (default 2), WARMUP (default 2); AISLIB_BF16_PANELS=0 sends the bf16
+# recurrent products to oneDNN instead of aislib's panel kernels (an A/B of the two). Needs
+# -DAISLIB_BUILD_BENCH=ON. The machine is shared: each row carries the load; read the ratios, which alternate, not the times.
 set -euo pipefail
 BUILD=${1:-build}
 PAIRS=${2:-3}
@@ -53,7 +54,7 @@ done
   echo "### fp32 against bf16 GEMMs, alternating"
   echo
   echo "<!-- written by bench/precision_ab.sh: do not edit by hand -->"
-  echo "- written by: \`bench/precision_ab.sh $*\` (THREADS=$THREADS WARMUP=$WARMUP)"
+  echo "- written by: \`bench/precision_ab.sh $*\` (THREADS=$THREADS WARMUP=$WARMUP$([ -n "${AISLIB_BF16_PANELS:-}" ] && echo " AISLIB_BF16_PANELS=$AISLIB_BF16_PANELS"))"
   echo "- revision: $revision"
   echo "- machine: $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'); avx512_bf16: $(grep -qm1 avx512_bf16 /proc/cpuinfo && echo yes || echo no)), host $(hostname)"
   echo "- date: $(date -u +%FT%TZ)"
