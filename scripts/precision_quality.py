@@ -4,7 +4,7 @@ differ only in train.precision, seed by seed, and whether each bf16 score lies w
 seeds' spread.
 
     scripts/precision_quality.py --fp32 runs/precision/fp32/lafan1/quick \
-        --bf16 runs/precision/bf16/lafan1/quick --out results/precision_quality_lafan1.md
+        --bf16 runs/precision/bf16/lafan1/quick --out results/precision_quality_lafan1-3seeds.md
 
 Each folder holds VARIANT/seedN/{eval.json,provenance.json,meta.json}, as `ais run` writes them.
 A score is *within* when the bf16 seeds' mean lies in [min, max] of the fp32 seeds' values; the
