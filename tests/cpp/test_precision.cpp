@@ -220,10 +220,11 @@ TEST_CASE("bf16 GEMMs multiply bf16-rounded operands with fp32 accumulation", "[
   CHECK(big.narrow(1, 0, 20).eq(7.0f).all().item<bool>());
   CHECK(big.narrow(1, 120, 30).eq(7.0f).all().item<bool>());
   // The raw entry point on the calling thread: C += A B^T (the recurrent step's product).
-  std::vector<uint16_t> ab(203 * 300), bt(100 * 300);
-  models::round_to_bf16(a.data_ptr<float>(), ab.data(), 203 * 300);
+  constexpr int64_t kA = 203 * 300, kB = 100 * 300;
+  std::vector<uint16_t> ab(kA), bt(kB);
+  models::round_to_bf16(a.data_ptr<float>(), ab.data(), kA);
   const auto b_t = b.t().contiguous();
-  models::round_to_bf16(b_t.data_ptr<float>(), bt.data(), 100 * 300);
+  models::round_to_bf16(b_t.data_ptr<float>(), bt.data(), kB);
   auto c = torch::ones({203, 100});
   models::gemm_bf16(false, true, 203, 100, 300, 1.0f, ab.data(), 300, bt.data(), 300, 1.0f,
                     c.data_ptr<float>(), 100);
