@@ -13,7 +13,8 @@ outside a narrow range can be told from a real shift.
 
 `--seeds-a` / `--seeds-b` keep only some seeds of each folder, and `--labels` names the two
 sides: the same rule applied to two disjoint sets of fp32 seeds (the same folder twice) shows how
-often it fails when nothing but the seed differs:
+often it fails when nothing but the seed differs. The last line gives the same by calculation: the
+chance that a mean of n_b seeds falls outside the range of n_a when nothing differs:
 
     scripts/precision_quality.py --fp32 runs/precision6/fp32/lafan1/quick \
         --bf16 runs/precision6/fp32/lafan1/quick --seeds-a 0,1,2 --seeds-b 3,4,5 \
@@ -69,6 +70,22 @@ def read_sweep(root, seeds=None):
                     precision = json.load(f).get("precision", "fp32 (not recorded)")
             sweep.setdefault(variant, []).append((seed_dir, scores(ev), seconds, precision))
     return sweep
+
+
+def outside_by_chance(n_a, n_b, steps=4000):
+    """P(the mean of n_b draws lies outside [min, max] of n_a draws) when all come from one normal
+    distribution: 1 - integral of the mean's density times P(min <= y <= max)."""
+    phi = lambda x: 0.5 * (1 + math.erf(x / math.sqrt(2)))
+    sd = 1 / math.sqrt(n_b)
+    lo, hi = -8 * sd, 8 * sd
+    h = (hi - lo) / steps
+    inside = 0.0
+    for i in range(steps + 1):
+        y = lo + i * h
+        w = (0.5 if i in (0, steps) else 1.0) * h
+        density = math.exp(-0.5 * (y / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
+        inside += w * density * (1 - phi(y) ** n_a - (1 - phi(y)) ** n_a)
+    return 1 - inside
 
 
 def fmt(v):
@@ -131,6 +148,13 @@ def main():
     lines += ["", f"**{within} of {total}** {lb} means lie within the {la} range"
               + (f"; outside: {', '.join(outside)}." if outside else "."),
               "", "By metric: " + "; ".join(f"{m.upper()} {w} of {t}" for m, (w, t) in sorted(per_metric.items())) + "."]
+    n_a, n_b = len(fp32[variants[0]]), len(bf16[variants[0]])
+    if n_a > 1 and all(len(fp32[v]) == n_a and len(bf16[v]) == n_b for v in variants):
+        p = outside_by_chance(n_a, n_b)
+        k = max(t for _, t in per_metric.values())
+        lines += ["", f"If both sides' seeds came from one normal distribution, the mean of {n_b} seeds would lie "
+                  f"outside the range of {n_a} in {100 * p:.0f} % of cells, and all {k} cells of one metric would lie "
+                  f"inside with probability {100 * (1 - p) ** k:.1f} % were the cells independent."]
     write_markdown(a.out, "precision_quality.py", "\n".join(lines) + "\n", heading=a.title)
     print("\n".join(lines))
 
