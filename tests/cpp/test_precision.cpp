@@ -220,7 +220,7 @@ TEST_CASE("bf16 GEMMs multiply bf16-rounded operands with fp32 accumulation", "[
   CHECK(big.narrow(1, 0, 20).eq(7.0f).all().item<bool>());
   CHECK(big.narrow(1, 120, 30).eq(7.0f).all().item<bool>());
   // The raw entry point on the calling thread: C += A B^T (the recurrent step's product).
-  constexpr int64_t kA = 203 * 300, kB = 100 * 300;
+  constexpr int64_t kA = int64_t{203} * 300, kB = int64_t{100} * 300;
   std::vector<uint16_t> ab(kA), bt(kB);
   models::round_to_bf16(a.data_ptr<float>(), ab.data(), kA);
   const auto b_t = b.t().contiguous();

@@ -167,7 +167,8 @@ namespace {
 class ThreadedLinear : public torch::autograd::Function<ThreadedLinear> {
  public:
   // No bias: an empty tensor (autograd functions take no undefined inputs).
-  static variable_list forward(AutogradContext* ctx, Tensor x, Tensor weight, Tensor bias) {
+  static variable_list forward(AutogradContext* ctx, const Tensor& x, const Tensor& weight,
+                               Tensor bias) {
     ctx->saved_data["bf16"] = gemm_precision() == Precision::kBf16;
     auto x2 = x.reshape({-1, x.size(-1)});
     ctx->save_for_backward({x2, weight});
