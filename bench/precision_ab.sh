@@ -8,7 +8,8 @@
 #
 # Environment: THREADS (default 2), WARMUP (default 2); AISLIB_BF16_PANELS=0 sends the bf16
 # recurrent products to oneDNN instead of aislib's panel kernels (an A/B of the two). Needs
-# -DAISLIB_BUILD_BENCH=ON. The machine is shared: each row carries the load; read the ratios, which alternate, not the times.
+# -DAISLIB_BUILD_BENCH=ON. The machine is shared: each row carries the load; read the ratios,
+# which alternate, not the times.
 set -euo pipefail
 BUILD=${1:-build}
 PAIRS=${2:-3}

@@ -48,12 +48,13 @@ def scores(eval_json):
 def read_sweep(root, seeds=None):
     """{variant: [(seed, scores, train seconds, precision)]}, only the seeds in `seeds` if given."""
     sweep = {}
+    keep = None if seeds is None else {f"seed{s}" for s in seeds}
     for variant in sorted(os.listdir(root)):
         vdir = os.path.join(root, variant)
         if not os.path.isdir(vdir):
             continue
         for seed_dir in sorted(os.listdir(vdir)):
-            if seeds is not None and seed_dir not in {f"seed{s}" for s in seeds}:
+            if keep is not None and seed_dir not in keep:
                 continue
             run = os.path.join(vdir, seed_dir)
             path = os.path.join(run, "eval.json")

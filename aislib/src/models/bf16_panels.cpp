@@ -63,7 +63,7 @@ std::vector<uint16_t> pack_bf16_panels(const float* m, int64_t depth, int64_t co
 namespace {
 
 // out[r, 16v + j] (+)= sum_i x[r, i] M(i, 16v + j) for kRows rows and kVecs panels (the panels
-// kPanelStride apart): kRows * kVecs accumulators, each panel pair row loaded once per block.
+// panel_stride apart): kRows * kVecs accumulators, each panel pair row loaded once per block.
 template <int kRows, int kVecs>
 [[gnu::always_inline]] inline void bf16_block(const uint16_t* panel, int64_t panel_stride,
                                               const uint16_t* x, int64_t depth, float* out,

@@ -2,8 +2,9 @@
 // bf16 twins of the Bi-LSTM's recurrent panel kernels (private to the models area), on
 // AVX512_BF16's VDPBF16PS: bf16 x bf16 products accumulated in fp32, as oneDNN's bf16 GEMM.
 // Per step the recurrent product is small ([16, 64] x [64, 256] at the quick scale), and oneDNN's
-// dnnl_gemm_bf16bf16f32 repacks all of W_hh on each of those calls; here W_hh is rounded and
-// packed once per pass. Also a vector float -> bf16 conversion. Torch-free.
+// dnnl_gemm_bf16bf16f32 is a general call that cannot keep W_hh packed from one step to the next;
+// here W_hh is rounded and packed once per pass. Also a vector float -> bf16 conversion.
+// Torch-free.
 
 #include <cstdint>
 #include <cstring>

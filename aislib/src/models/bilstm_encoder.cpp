@@ -186,7 +186,7 @@ bool use_panels(int64_t batch, int64_t hidden) { return batch >= 2 && hidden % 8
 // buffer for the step's left operand (h_{t-1} forward, the gate grads backward).
 //
 // bf16 takes the bf16 panel kernels (bf16_panels.h: W_hh rounded and packed once per pass) where
-// they run and H is a multiple of 16, else oneDNN's GEMM, which repacks W_hh on every step's call.
+// they run and H is a multiple of 16, else oneDNN's GEMM, one general call per step.
 // (Before the panel kernels, a rule that kept the recurrent products fp32 below 96 units was
 // measured and dropped: at H = 64 with two processes side by side, as --jobs 2 runs the small
 // scales, oneDNN's bf16 products were still the faster.)
@@ -212,13 +212,12 @@ class RecurrentWeights {
   // out[B, 4H] += h[B, H] W^T.
   void forward(const float* h, float* out) {
     const int64_t hidden = hidden_, batch = batch_;
-    if (!bf16_panels_.empty()) {
+    if (!operand_.empty()) {  // bf16
       round_to_bf16(h, operand_.data(), batch * hidden);
-      return panel_gemm_bf16(bf16_panels_.data(), operand_.data(), out, batch, hidden, 4 * hidden,
-                             /*accumulate=*/true);
-    }
-    if (!w_bf16_.empty()) {
-      round_to_bf16(h, operand_.data(), batch * hidden);
+      if (!bf16_panels_.empty()) {
+        return panel_gemm_bf16(bf16_panels_.data(), operand_.data(), out, batch, hidden, 4 * hidden,
+                               /*accumulate=*/true);
+      }
       return gemm_bf16(false, true, batch, 4 * hidden, hidden, 1.0f, operand_.data(), hidden,
                        w_bf16_.data(), hidden, 1.0f, out, 4 * hidden);
     }
@@ -237,13 +236,12 @@ class RecurrentWeights {
   // out[B, H] = g[B, 4H] W: the recurrent part of dh_{t-1}.
   void backward(const float* g, float* out) {
     const int64_t hidden = hidden_, batch = batch_;
-    if (!bf16_panels_.empty()) {
+    if (!operand_.empty()) {  // bf16
       round_to_bf16(g, operand_.data(), batch * 4 * hidden);
-      return panel_gemm_bf16(bf16_panels_.data(), operand_.data(), out, batch, 4 * hidden, hidden,
-                             /*accumulate=*/false);
-    }
-    if (!w_bf16_.empty()) {
-      round_to_bf16(g, operand_.data(), batch * 4 * hidden);
+      if (!bf16_panels_.empty()) {
+        return panel_gemm_bf16(bf16_panels_.data(), operand_.data(), out, batch, 4 * hidden, hidden,
+                               /*accumulate=*/false);
+      }
       return gemm_bf16(false, false, batch, hidden, 4 * hidden, 1.0f, operand_.data(), 4 * hidden,
                        w_bf16_.data(), hidden, 0.0f, out, hidden);
     }
